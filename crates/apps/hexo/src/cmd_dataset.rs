@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use clap::{Args as ClapArgs, Subcommand, ValueEnum};
 use hexo_dataset::Format;
 use hexo_dataset::check::{CheckConfig, check_dataset};
-use hexo_dataset::convert::{ConvertOptions, Pipeline, Progress, convert};
+use hexo_dataset::convert::{ConvertOptions, OdometryMode, Pipeline, Progress, convert};
 use hexo_dataset::video::Codec;
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -16,6 +16,16 @@ enum FormatArg {
     LeRobotV21,
     #[value(name = "dexvla-hdf5")]
     DexVlaHdf5,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum OdometryArg {
+    /// The recording's online poses when it has them, else run hexo-lio.
+    Auto,
+    /// Only the recording's online poses (an error without them).
+    Recorded,
+    /// Always run hexo-lio on the scans.
+    Rerun,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -51,6 +61,9 @@ pub struct ConvertArgs {
     /// Encoder preset (SVT-AV1 0-13, default 10; x264 name, default veryfast).
     #[arg(long)]
     preset: Option<String>,
+    /// Where the poses behind the base commands come from.
+    #[arg(long, value_enum, default_value = "auto")]
+    odometry: OdometryArg,
 }
 
 /// `hexo dataset`.
@@ -213,6 +226,11 @@ pub fn run_convert(args: ConvertArgs) -> anyhow::Result<()> {
         fps: args.fps,
         append: args.append,
         task: args.task,
+        odometry: match args.odometry {
+            OdometryArg::Auto => OdometryMode::Auto,
+            OdometryArg::Recorded => OdometryMode::Recorded,
+            OdometryArg::Rerun => OdometryMode::Rerun,
+        },
         ..Default::default()
     };
     options.writer.video.codec = match args.codec {

@@ -59,6 +59,7 @@ pub fn run(a: &PipelineArgs) -> anyhow::Result<()> {
             width: u32::try_from(a.width).ok(),
             height: u32::try_from(a.height).ok(),
             no_cameras: !a.cameras,
+            no_online_odometry: false,
         };
         println!("\n[record] {n} {task} episode(s) → {}", args.out.display());
         let eps = record(&args)?;

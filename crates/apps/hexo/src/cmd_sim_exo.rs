@@ -35,6 +35,10 @@ pub struct RecordExoArgs {
     /// No cameras (no EGL needed; conversion then makes a dataset without videos).
     #[arg(long)]
     pub no_cameras: bool,
+    /// Do not run the LiDAR odometry while recording (by default it runs live, as on the
+    /// exoskeleton's computer, and `/odometry/pose` is recorded; without it, conversion runs it).
+    #[arg(long)]
+    pub no_online_odometry: bool,
 }
 
 /// The configuration the arguments ask for.
@@ -94,7 +98,13 @@ pub fn record(args: &RecordExoArgs) -> anyhow::Result<Vec<EpisodeSummary>> {
     );
     let n = args.episodes;
     let mut last_k = u32::MAX;
-    let eps = record_episodes(&mut rig, task, n, args.seed, &args.out, &mut |k, t, d| {
+    let live = |cal: &hexo_record::Calibration| -> Result<Option<Box<dyn hexo_record::Tap>>, hexo_record::SourceError> {
+        Ok(hexo_dataset::convert::stages::LiveOdometry::for_calibration(cal)?
+            .map(|t| Box::new(t) as Box<dyn hexo_record::Tap>))
+    };
+    let live: Option<&hexo_wearer::batch::LiveTap> =
+        if args.no_online_odometry { None } else { Some(&live) };
+    let eps = record_episodes(&mut rig, task, n, args.seed, &args.out, live, &mut |k, t, d| {
         if k != last_k {
             last_k = k;
             bar.set_message(format!("episode {}/{}", k + 1, n));

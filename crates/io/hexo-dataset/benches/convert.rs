@@ -1,11 +1,16 @@
 //! Conversion throughput against real time, and memory against recording length.
 //!
 //! `cargo bench -p hexo-dataset --bench convert` (release). Prints, for test-pattern recordings
-//! shaped like a HumanoidExo capture (41 joint targets + state at 100 Hz, base commands at
-//! 50 Hz, and for the video cases three 30 fps 640 × 480 JPEG cameras):
-//! - throughput without video (no cameras) and with video (AV1 = LeRobot's default, and H.264),
-//!   as recording-seconds per wall-second (× real time), median of 3 runs (1 run with video);
-//! - peak resident memory of a conversion of a 20 s and an 80 s recording (child processes),
+//! shaped like HumanoidExo captures (two episodes with gaps between them):
+//! - throughput without video of a teleoperation-shaped recording (41 joint targets + state at
+//!   100 Hz, base commands at 50 Hz) for each format, and of an exoskeleton-shaped one (adds
+//!   exoskeleton frames at 100 Hz, Mid-360 scans of 20 k points at 10 Hz and its IMU at
+//!   200 Hz, with the online odometry's poses recorded, so conversion skips decoding the
+//!   scans), as recording-seconds per wall-second (× real time), median of 5 runs;
+//! - throughput with three 30 fps cameras at the simulator's recorded 320 × 240 and at the
+//!   D455's 640 × 480, for AV1 (LeRobot's default; presets 10 and 12) and H.264 (veryfast,
+//!   ultrafast), median of 3 runs;
+//! - peak resident memory of a conversion of a 15 s and a 60 s recording (child processes),
 //!   which must stay flat with length.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // acceptable in benchmarks
 
@@ -17,13 +22,14 @@ use hexo_dataset::convert::{ConvertOptions, NoProgress, Pipeline, convert};
 use hexo_dataset::video::Codec;
 use hexo_record::{TestPatternConfig, TestPatternSource, WriterOptions, record};
 
-fn make(dir: &Path, name: &str, seconds: f64, cameras: bool) -> std::path::PathBuf {
+fn make(dir: &Path, name: &str, seconds: f64, image: Option<[u32; 2]>, exo: bool) -> std::path::PathBuf {
     let cfg = TestPatternConfig {
-        episodes: 1,
-        episode_s: seconds,
+        episodes: 2,
+        episode_s: 0.5 * seconds,
         gap_s: 0.5,
-        cameras,
-        image_size: [640, 480],
+        cameras: image.is_some(),
+        image_size: image.unwrap_or([640, 480]),
+        exo_sensors: exo,
         ..Default::default()
     };
     let path = dir.join(name);
@@ -48,7 +54,7 @@ fn time_convert(rec: &Path, out: &Path, opts: &ConvertOptions) -> f64 {
         &mut NoProgress,
     )
     .unwrap();
-    assert_eq!(r.episodes, 1);
+    assert_eq!(r.episodes, 2);
     t.elapsed().as_secs_f64()
 }
 
@@ -89,65 +95,57 @@ fn main() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let seconds = 20.0;
-    let plain = make(dir.path(), "plain.mcap", seconds, false);
-    let vs = 5.0;
-    let video = make(dir.path(), "video.mcap", vs, true);
     let out = dir.path().join("out");
     let rt = |wall: f64, rec_s: f64| rec_s / wall;
-    // The recording spans gap + episode + gap; the converted span is the episode.
-    let v3 = ConvertOptions {
-        format: Format::LeRobotV3,
-        ..Default::default()
-    };
-    let no_video = median((0..3).map(|_| time_convert(&plain, &out, &v3)).collect());
-    println!(
-        "no video, lerobot-v3: {:.3} s for {seconds} s: {:.0}x real time",
-        no_video,
-        rt(no_video, seconds)
-    );
-    let v21 = ConvertOptions {
-        format: Format::LeRobotV21,
-        ..Default::default()
-    };
-    let t = median((0..3).map(|_| time_convert(&plain, &out, &v21)).collect());
-    println!(
-        "no video, lerobot-v2.1: {t:.3} s: {:.0}x real time",
-        rt(t, seconds)
-    );
-    let h5 = ConvertOptions {
-        format: Format::DexVlaHdf5,
-        ..Default::default()
-    };
-    let t = median((0..3).map(|_| time_convert(&plain, &out, &h5)).collect());
-    println!(
-        "no video, dexvla-hdf5: {t:.3} s: {:.0}x real time",
-        rt(t, seconds)
-    );
-    for (name, codec, preset) in [
-        ("av1 preset 10", Codec::Av1, None),
-        ("av1 preset 12", Codec::Av1, Some("12")),
-        ("h264 veryfast", Codec::H264, None),
-        ("h264 ultrafast", Codec::H264, Some("ultrafast")),
+    // Recording-seconds are the episodes' (the gaps are not converted).
+    let seconds = 60.0;
+    let teleop = make(dir.path(), "teleop.mcap", seconds, None, false);
+    let exo = make(dir.path(), "exo.mcap", seconds, None, true);
+    let mb = |p: &Path| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0) as f64 / 1e6;
+    for (name, rec, format) in [
+        ("teleop, lerobot-v3", &teleop, Format::LeRobotV3),
+        ("teleop, lerobot-v2.1", &teleop, Format::LeRobotV21),
+        ("teleop, dexvla-hdf5", &teleop, Format::DexVlaHdf5),
+        ("exo + Mid-360 (online odometry), lerobot-v3", &exo, Format::LeRobotV3),
     ] {
-        let mut o = v3.clone();
-        o.writer.video.codec = codec;
-        o.writer.video.preset = preset.map(str::to_owned);
-        let t = median((0..3).map(|_| time_convert(&video, &out, &o)).collect());
+        let o = ConvertOptions {
+            format,
+            ..Default::default()
+        };
+        let t = median((0..5).map(|_| time_convert(rec, &out, &o)).collect());
         println!(
-            "3 cameras 640x480@30, {name}: {t:.3} s for {vs} s: {:.2}x real time",
-            rt(t, vs)
+            "no video, {name} ({:.0} MB): {:.1} ms for {seconds} s: {:.0}x real time",
+            mb(rec),
+            1e3 * t,
+            rt(t, seconds)
         );
     }
-    let t = median((0..3).map(|_| time_convert(&video, &out, &h5)).collect());
-    println!(
-        "3 cameras 640x480@30, dexvla-hdf5 (raw frames): {t:.3} s for {vs} s: {:.2}x real time",
-        rt(t, vs)
-    );
+    let vs = 10.0;
+    for size in [[320, 240], [640, 480]] {
+        let video = make(dir.path(), &format!("video{}.mcap", size[0]), vs, Some(size), false);
+        let v3 = ConvertOptions::default();
+        for (name, codec, preset) in [
+            ("av1 preset 10 (default)", Codec::Av1, None),
+            ("av1 preset 12", Codec::Av1, Some("12")),
+            ("h264 veryfast", Codec::H264, None),
+            ("h264 ultrafast", Codec::H264, Some("ultrafast")),
+        ] {
+            let mut o = v3.clone();
+            o.writer.video.codec = codec;
+            o.writer.video.preset = preset.map(str::to_owned);
+            let t = median((0..3).map(|_| time_convert(&video, &out, &o)).collect());
+            println!(
+                "3 cameras {}x{}@30, {name}: {t:.2} s for {vs} s: {:.1}x real time",
+                size[0],
+                size[1],
+                rt(t, vs)
+            );
+        }
+    }
     // Memory: 15 s vs 60 s recordings, with cameras (H.264 ultrafast to keep the run short).
     let exe = std::env::current_exe().unwrap();
     for secs in [15.0, 60.0] {
-        let rec = make(dir.path(), &format!("mem{secs}.mcap"), secs, true);
+        let rec = make(dir.path(), &format!("mem{secs}.mcap"), secs, Some([640, 480]), false);
         let o = dir.path().join(format!("mem{secs}"));
         let outp = std::process::Command::new(&exe)
             .env(

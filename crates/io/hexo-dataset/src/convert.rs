@@ -62,6 +62,30 @@ pub trait Stage {
     fn finish(&mut self, _out: &mut Vec<Record>) -> Result<(), DatasetError> {
         Ok(())
     }
+    /// Whether the stage consumes records of `topic` (rather than only passing them on). The
+    /// reader does not decode the [`SKIPPABLE_TOPICS`] that no stage reads.
+    fn reads(&self, _topic: &str) -> bool {
+        false
+    }
+}
+
+/// Topics that only stages use (the assembler does not): the LiDAR scans and the LiDAR's IMU,
+/// ~95 % of an exoskeleton recording's bytes. When no stage reads them (online odometry was
+/// recorded), the reader skips decoding them.
+pub const SKIPPABLE_TOPICS: [&str; 2] = [hexo_record::topics::LIDAR, hexo_record::topics::LIDAR_IMU];
+
+/// Where the poses behind the base commands come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OdometryMode {
+    /// The recording's online `/odometry/pose` when it declares online odometry
+    /// ([`RecordingInfo::odometry`]), else hexo-lio run on its scans.
+    #[default]
+    Auto,
+    /// Always the recording's online poses; a recording without them is an error.
+    Recorded,
+    /// Always hexo-lio on the recording's scans (recorded poses are dropped).
+    Rerun,
 }
 
 /// What a stage factory gets to know about the recording.
@@ -290,6 +314,8 @@ pub struct ConvertOptions {
     pub default_height_m: f64,
     /// Robot type string of the dataset (default: `Unitree_G1_Inspire`).
     pub robot_type: String,
+    /// Where the poses come from (default: `auto`).
+    pub odometry: OdometryMode,
     /// Commands stage settings.
     pub commands: CommandsConfig,
     /// Writer settings (video codec, …).
@@ -306,6 +332,7 @@ impl Default for ConvertOptions {
             max_latency_s: 0.5,
             default_height_m: 0.74,
             robot_type: "Unitree_G1_Inspire".to_owned(),
+            odometry: OdometryMode::Auto,
             commands: CommandsConfig::default(),
             writer: WriterOptions::default(),
         }
@@ -501,6 +528,11 @@ fn convert_one(
         (pipeline.odometry)(&ctx)?,
         (pipeline.commands)(&ctx)?,
     ];
+    for topic in SKIPPABLE_TOPICS {
+        if !chain.iter().any(|s| s.reads(topic)) {
+            reader.skip_topic(topic);
+        }
+    }
     let mut asm = Assembler::new(path, reader.file_len(), &info, writer.layout(), options);
     let mut bufs: Vec<Vec<Record>> = vec![Vec::new(); chain.len() + 1];
     let mut first: Option<Time> = None;

@@ -14,7 +14,8 @@
 //!
 //! ```text
 //!  MCAP header (profile "")
-//!  Metadata  "hexo.recording"   source=exo|teleop, simulated, robot_type, producer, clock
+//!  Metadata  "hexo.recording"   source=exo|teleop, simulated, robot_type, producer, clock,
+//!                               [odometry]
 //!  Attachment "calibration.json" cameras, exo channel names, extrinsics, device extras
 //!  Chunks (zstd, ≤ 4 MiB, closed at least every 1 s of recording time), topics:
 //!    /exo/frame                 hexo.ExoFrame         encoders+validity per arm, forearm & glove
@@ -25,7 +26,8 @@
 //!    /robot/joint_state         hexo.JointState       41 joints, hexo-robot order
 //!    /robot/joint_targets       hexo.JointTargets     41 targets + flags
 //!    /robot/base_command        hexo.BaseCommand      vx vy yaw_rate height
-//!    /odometry/pose             foxglove.PoseInFrame  world_from_torso
+//!    /odometry/pose             foxglove.PoseInFrame  world_from_torso (the online odometry named
+//!                                                     by the metadata's `odometry`, if any)
 //!    /hexo/episode              hexo.EpisodeEvent     begin / end / discard + task text
 //!  Summary + footer (absent if the writer was killed: the reader then stops at the last chunk)
 //! ```
@@ -51,7 +53,9 @@ pub use msg::{
     ExoArm, ExoFrame, JointTargets, Record, RecordingInfo, flags, topics,
 };
 pub use reader::{Entry, RecordingReader};
-pub use source::{ReplaySource, Source, SourceError, TestPatternConfig, TestPatternSource, record};
+pub use source::{
+    ReplaySource, Source, SourceError, Tap, Tapped, TestPatternConfig, TestPatternSource, record,
+};
 pub use writer::{Compression, RecordingStats, RecordingWriter, WriterOptions};
 
 /// Version of hexo's recording layout, stored in the `hexo.recording` metadata.

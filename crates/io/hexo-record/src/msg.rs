@@ -301,6 +301,11 @@ pub struct RecordingInfo {
     pub producer: String,
     /// What the clock's zero is: `sim` (simulated time since start) or `unix`.
     pub clock: String,
+    /// The odometry that ran online while recording and wrote `/odometry/pose`, e.g.
+    /// `hexo-lio 0.1.0` (as the exoskeleton's computer runs FAST-LIO live for teleoperation);
+    /// `None` when the recording has no online poses (conversion then runs the odometry).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub odometry: Option<String>,
 }
 
 impl RecordingInfo {

@@ -28,7 +28,8 @@ pub struct Entry {
 
 struct ChannelInfo {
     topic: String,
-    known: bool,
+    /// hexo knows the topic and the reader was not told to skip it.
+    decode: bool,
 }
 
 /// Reads a hexo MCAP recording front to back.
@@ -43,11 +44,13 @@ pub struct RecordingReader {
     channels: HashMap<u16, ChannelInfo>,
     info: Option<RecordingInfo>,
     calibration: Option<Calibration>,
-    last: Option<(String, Time)>,
+    /// Channel id and log time of the last message decoded.
+    last: Option<(u16, Time)>,
     pending: Option<Result<Entry, RecordError>>,
     done: bool,
     counts: BTreeMap<String, u64>,
     skipped: BTreeMap<String, u64>,
+    skip: Vec<String>,
     file_len: u64,
 }
 
@@ -82,6 +85,7 @@ impl RecordingReader {
             done: false,
             counts: BTreeMap::new(),
             skipped: BTreeMap::new(),
+            skip: Vec::new(),
             file_len,
         };
         match this.advance() {
@@ -129,16 +133,42 @@ impl RecordingReader {
         &self.counts
     }
 
-    /// Messages skipped per topic (topics hexo does not know, e.g. added by other tools).
+    /// Messages skipped per topic (topics hexo does not know, e.g. added by other tools, and
+    /// those passed to [`Self::skip_topic`]).
     #[must_use]
     pub fn skipped(&self) -> &BTreeMap<String, u64> {
         &self.skipped
     }
 
+    /// Stops decoding messages on `topic` (they are counted in [`Self::skipped`]): a reader
+    /// that needs no LiDAR scans saves decoding ~20 k points per scan. Chunks are still read
+    /// and CRC-checked, so damage is found and reported as before.
+    pub fn skip_topic(&mut self, topic: &str) {
+        if !self.skip.iter().any(|t| t == topic) {
+            self.skip.push(topic.to_owned());
+        }
+        for ch in self.channels.values_mut() {
+            if ch.topic == topic {
+                ch.decode = false;
+            }
+        }
+        if matches!(&self.pending, Some(Ok(e)) if e.record.topic() == topic) {
+            self.pending = None;
+            *self.skipped.entry(topic.to_owned()).or_default() += 1;
+        }
+    }
+
     fn damage(&mut self, reason: String) -> RecordError {
         self.done = true;
         let (channel, time) = match &self.last {
-            Some((c, t)) => (Some(c.clone()), Some(*t)),
+            Some((id, t)) => (
+                Some(
+                    self.channels
+                        .get(id)
+                        .map_or_else(|| format!("<channel {id}>"), |c| c.topic.clone()),
+                ),
+                Some(*t),
+            ),
             None => (None, None),
         };
         RecordError::Damaged(Damage {
@@ -153,13 +183,14 @@ impl RecordingReader {
     fn handle(&mut self, record: McapRecord<'_>) -> Result<Option<Entry>, RecordError> {
         match record {
             McapRecord::Channel(c) => {
-                let known =
-                    codec::schema_for_topic(&c.topic).is_some() && c.message_encoding == "protobuf";
+                let decode = codec::schema_for_topic(&c.topic).is_some()
+                    && c.message_encoding == "protobuf"
+                    && !self.skip.iter().any(|t| *t == c.topic);
                 self.channels.insert(
                     c.id,
                     ChannelInfo {
                         topic: c.topic,
-                        known,
+                        decode,
                     },
                 );
             }
@@ -194,21 +225,20 @@ impl RecordingReader {
                         reason: "message on a channel never declared".to_owned(),
                     });
                 };
-                if !ch.known {
-                    *self.skipped.entry(ch.topic.clone()).or_default() += 1;
+                if !ch.decode {
+                    bump(&mut self.skipped, &ch.topic);
                     return Ok(None);
                 }
-                let topic = ch.topic.clone();
                 let record =
-                    codec::decode(&topic, &data, log_time).map_err(|e| RecordError::Decode {
+                    codec::decode(&ch.topic, &data, log_time).map_err(|e| RecordError::Decode {
                         path: self.path.clone(),
-                        topic: topic.clone(),
+                        topic: ch.topic.clone(),
                         time: log_time,
                         offset: self.good_offset,
                         reason: e.to_string(),
                     })?;
-                *self.counts.entry(topic.clone()).or_default() += 1;
-                self.last = Some((topic, log_time));
+                bump(&mut self.counts, &ch.topic);
+                self.last = Some((header.channel_id, log_time));
                 return Ok(Some(Entry { log_time, record }));
             }
             _ => {}
@@ -263,6 +293,14 @@ impl RecordingReader {
                     self.delivered += got as u64;
                 }
                 LinearReadEvent::Record { data, opcode } => {
+                    if let Some(ch) = message_channel(opcode, data)
+                        .and_then(|id| self.channels.get(&id))
+                        .filter(|c| !c.decode)
+                    {
+                        bump(&mut self.skipped, &ch.topic);
+                        self.good_offset = self.delivered;
+                        continue;
+                    }
                     // The reader asks for exactly what it needs, so everything delivered so far
                     // belongs to records it has accepted (whole chunks, CRC-checked).
                     let parsed = mcap::parse_record(opcode, data).map(McapRecord::into_owned);
@@ -283,6 +321,23 @@ impl RecordingReader {
             }
         }
     }
+}
+
+/// Counts one message of `topic` (allocating the key only the first time).
+fn bump(counts: &mut BTreeMap<String, u64>, topic: &str) {
+    match counts.get_mut(topic) {
+        Some(c) => *c += 1,
+        None => {
+            counts.insert(topic.to_owned(), 1);
+        }
+    }
+}
+
+/// The channel of an MCAP message record (its first two bytes, little-endian), read before
+/// parsing, so a message on a skipped channel is counted without being copied.
+fn message_channel(opcode: u8, data: &[u8]) -> Option<u16> {
+    (opcode == mcap::records::op::MESSAGE && data.len() >= 2)
+        .then(|| u16::from_le_bytes([data[0], data[1]]))
 }
 
 fn read_some(file: &mut BufReader<File>, buf: &mut [u8]) -> std::io::Result<usize> {
@@ -315,6 +370,7 @@ fn parse_info(m: &BTreeMap<String, String>) -> Result<RecordingInfo, String> {
         robot_type: get("robot_type")?,
         producer: get("producer")?,
         clock: get("clock")?,
+        odometry: m.get("odometry").cloned(),
     })
 }
 

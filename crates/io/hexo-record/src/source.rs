@@ -84,6 +84,89 @@ pub fn record(
     writer.finish()
 }
 
+/// Live processing while recording: what a device's computer derives online and records beside
+/// the raw data. The exoskeleton's computer runs the LiDAR odometry live (the paper's
+/// FAST-LIO module; teleoperation needs the base command in real time), so its
+/// `/odometry/pose` goes into the recording and conversion need not run it again
+/// (`hexo-dataset`'s `LiveOdometry` is that tap).
+pub trait Tap {
+    /// Marks in the recording's description what the tap adds (e.g. [`RecordingInfo::odometry`]).
+    fn annotate(&self, info: &mut RecordingInfo);
+    /// Sees each record before it is written; pushes what it derives onto `out` (written right
+    /// after the record).
+    ///
+    /// # Errors
+    /// Whatever the processing reports; recording stops there, keeping what was written.
+    fn process(&mut self, record: &Record, out: &mut Vec<Record>) -> Result<(), SourceError>;
+    /// End of the recording: pushes anything still held.
+    ///
+    /// # Errors
+    /// As `process`.
+    fn finish(&mut self, _out: &mut Vec<Record>) -> Result<(), SourceError> {
+        Ok(())
+    }
+}
+
+/// A source with a [`Tap`] applied: its records, each followed by what the tap derives from it.
+pub struct Tapped<'a> {
+    source: &'a mut dyn Source,
+    tap: Box<dyn Tap + 'a>,
+    queue: std::collections::VecDeque<Record>,
+    derived: Vec<Record>,
+    finished: bool,
+}
+
+impl<'a> Tapped<'a> {
+    /// `source` through `tap`.
+    pub fn new(source: &'a mut dyn Source, tap: Box<dyn Tap + 'a>) -> Self {
+        Self {
+            source,
+            tap,
+            queue: std::collections::VecDeque::new(),
+            derived: Vec::new(),
+            finished: false,
+        }
+    }
+}
+
+impl Source for Tapped<'_> {
+    fn name(&self) -> &str {
+        self.source.name()
+    }
+    fn info(&self) -> RecordingInfo {
+        let mut info = self.source.info();
+        self.tap.annotate(&mut info);
+        info
+    }
+    fn calibration(&self) -> Option<Calibration> {
+        self.source.calibration()
+    }
+    fn next_record(&mut self) -> Result<Option<Record>, SourceError> {
+        loop {
+            if let Some(r) = self.queue.pop_front() {
+                return Ok(Some(r));
+            }
+            if self.finished {
+                return Ok(None);
+            }
+            match self.source.next_record()? {
+                Some(r) => {
+                    self.tap.process(&r, &mut self.derived)?;
+                    self.queue.push_back(r);
+                }
+                None => {
+                    self.finished = true;
+                    self.tap.finish(&mut self.derived)?;
+                }
+            }
+            self.queue.extend(self.derived.drain(..));
+        }
+    }
+    fn duration_hint(&self) -> Option<Duration> {
+        self.source.duration_hint()
+    }
+}
+
 /// An existing recording as a source (copy, trim or re-compress a file).
 pub struct ReplaySource {
     reader: RecordingReader,
@@ -399,6 +482,8 @@ impl Source for TestPatternSource {
             robot_type: "Unitree_G1_Inspire".to_owned(),
             producer: concat!("hexo-record test-pattern ", env!("CARGO_PKG_VERSION")).to_owned(),
             clock: "sim".to_owned(),
+            // The pattern writes scripted `/odometry/pose` records.
+            odometry: Some("test-pattern".to_owned()),
         }
     }
 

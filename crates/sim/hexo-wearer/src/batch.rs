@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use hexo_record::{RecordingStats, WriterOptions, record};
+use hexo_record::{Calibration, RecordingStats, Source as _, SourceError, Tap, Tapped, WriterOptions, record};
 
 use crate::error::WearerError;
 use crate::script::{EpisodeParams, Script, TaskKind};
@@ -35,7 +35,12 @@ pub struct EpisodeSummary {
     pub timings: SourceTimings,
 }
 
-/// Records one episode to `path` (and its ground truth beside it).
+/// Builds the live processing of one recording from its calibration (e.g. hexo-dataset's
+/// `LiveOdometry`, the exoskeleton computer's online LiDAR odometry); `None`: nothing to run.
+pub type LiveTap = dyn Fn(&Calibration) -> Result<Option<Box<dyn Tap>>, SourceError>;
+
+/// Records one episode to `path` (and its ground truth beside it), with `live`'s processing
+/// recorded beside the raw data.
 ///
 /// # Errors
 /// [`WearerError::Record`] (writing, or the source failing), [`WearerError::Io`],
@@ -44,6 +49,7 @@ pub fn record_episode(
     rig: &mut Rig<'_>,
     params: EpisodeParams,
     path: &Path,
+    live: Option<&LiveTap>,
     progress: &mut dyn FnMut(f64, f64),
 ) -> Result<EpisodeSummary, WearerError> {
     let started = Instant::now();
@@ -54,9 +60,20 @@ pub fn record_episode(
     let truth = truth_path(path);
     let tw = TruthWriter::create(&truth)?;
     let mut src = WearerSource::new(rig, script, Some(tw));
-    let stats: RecordingStats = record(&mut src, path, &WriterOptions::default(), &mut |t| {
-        progress(t.as_secs_f64(), duration);
-    })?;
+    let tap = match (live, src.calibration()) {
+        (Some(f), Some(cal)) => f(&cal).map_err(|e| WearerError::Config(format!("live tap: {e}")))?,
+        _ => None,
+    };
+    let mut on_progress = |t: hexo_core::Time| progress(t.as_secs_f64(), duration);
+    let stats: RecordingStats = match tap {
+        Some(tap) => record(
+            &mut Tapped::new(&mut src, tap),
+            path,
+            &WriterOptions::default(),
+            &mut on_progress,
+        )?,
+        None => record(&mut src, path, &WriterOptions::default(), &mut on_progress)?,
+    };
     src.finish()?;
     let timings = src.timings();
     Ok(EpisodeSummary {
@@ -82,6 +99,7 @@ pub fn record_episodes(
     episodes: u32,
     seed: u64,
     out: &Path,
+    live: Option<&LiveTap>,
     progress: &mut dyn FnMut(u32, f64, f64),
 ) -> Result<Vec<EpisodeSummary>, WearerError> {
     let io = |path: &Path| {
@@ -104,7 +122,7 @@ pub fn record_episodes(
     for k in 0..episodes {
         let params = EpisodeParams::draw(&cfg, &rig.world().layout, task, seed, k);
         let path = out.join(format!("{}_{k:03}.mcap", task.name()));
-        let s = record_episode(rig, params, &path, &mut |t, d| progress(k, t, d))?;
+        let s = record_episode(rig, params, &path, live, &mut |t, d| progress(k, t, d))?;
         done.push(s);
         let json_path = out.join("episodes.json");
         let text = serde_json::to_string_pretty(&done)

@@ -36,7 +36,7 @@
 //! let world = World::new(&cfg)?;
 //! let mut rig = Rig::new(&world, &cfg)?;
 //! let out = std::path::Path::new("out/exo");
-//! let eps = record_episodes(&mut rig, TaskKind::PlaceToy, 3, 0, out, &mut |_, _, _| {})?;
+//! let eps = record_episodes(&mut rig, TaskKind::PlaceToy, 3, 0, out, None, &mut |_, _, _| {})?;
 //! # Ok::<(), hexo_wearer::WearerError>(())
 //! ```
 

@@ -477,6 +477,7 @@ impl Source for WearerSource<'_, '_> {
                 self.script.params.task.name()
             ),
             clock: "sim".to_owned(),
+            odometry: None,
         }
     }
 

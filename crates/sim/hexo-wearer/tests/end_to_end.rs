@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use hexo_dataset::check::{CheckConfig, CollisionChecker, check_dataset, read_episode};
-use hexo_dataset::convert::{ConvertOptions, NoProgress, Pipeline, convert};
+use hexo_dataset::convert::{ConvertOptions, NoProgress, OdometryMode, Pipeline, convert};
 use hexo_dataset::layout::action_joint_indices;
 use hexo_dataset::{EpisodeRecord, Format, STATE_DIM};
 use hexo_record::{EpisodeEventKind, Record, RecordingReader};
@@ -267,7 +267,15 @@ fn walk_place_toy_commands_follow_the_torso() {
     let cfg = common::fast_config(false);
     let world = World::new(&cfg).expect("world");
     let dir = tempfile::tempdir().expect("tmp");
-    let ep = common::record_one(&world, &cfg, TaskKind::WalkPlaceToy, 2, 0, dir.path());
+    // Recorded as the exoskeleton's computer does: the LiDAR odometry runs live and its poses
+    // go into the recording.
+    let ep = common::record_one_online_odometry(&world, &cfg, TaskKind::WalkPlaceToy, 2, 0, dir.path());
+    let reader = RecordingReader::open(&ep.recording).expect("open");
+    assert_eq!(
+        reader.info().and_then(|i| i.odometry.clone()).as_deref(),
+        Some(hexo_dataset::convert::stages::LiveOdometry::LABEL)
+    );
+    assert!(ep.messages.get("/odometry/pose").copied().unwrap_or(0) > 50, "{:?}", ep.messages);
     let ds = dir.path().join("ds");
     let report = convert(
         std::slice::from_ref(&ep.recording),
@@ -278,6 +286,26 @@ fn walk_place_toy_commands_follow_the_torso() {
     )
     .expect("convert");
     assert_eq!(report.episodes, 1, "{report:?}");
+    // Conversion with the recorded poses (the default) gives exactly what running the odometry
+    // again in conversion gives.
+    let rerun_ds = dir.path().join("ds_rerun");
+    let rerun = convert(
+        std::slice::from_ref(&ep.recording),
+        &rerun_ds,
+        &ConvertOptions {
+            odometry: OdometryMode::Rerun,
+            ..Default::default()
+        },
+        &Pipeline::default(),
+        &mut NoProgress,
+    )
+    .expect("convert, odometry rerun");
+    assert_eq!(rerun.episodes, 1, "{rerun:?}");
+    let a = read_episode(&ds, Format::LeRobotV3, &episode_record(&ds, 0)).expect("episode");
+    let b = read_episode(&rerun_ds, Format::LeRobotV3, &episode_record(&rerun_ds, 0))
+        .expect("episode");
+    assert_eq!(a.actions.len(), b.actions.len());
+    assert!(a.actions == b.actions, "recorded vs rerun odometry actions differ");
     let acc = accuracy(&ds, &ep.recording, &ep.truth, &ik);
     eprintln!(
         "Walk & PlaceToy accuracy: {}",

@@ -40,12 +40,12 @@ use hexo_exo::{
     ArmFlags, Calibration as ExoCalibration, DecoderConfig, ExoDecoder, ExoModel, HomeCapture,
 };
 use hexo_lio::{LioConfig, LioPipeline};
-use hexo_record::{ExoFrame, JointTargets, Record, flags};
+use hexo_record::{ExoFrame, JointTargets, Record, flags, topics};
 use hexo_retarget::{G1ArmIk, RetargetConfig, Retargeter};
 use hexo_robot::Side;
 use nalgebra::{Isometry3, Translation3};
 
-use super::{CommandsFromPose, DatasetError, PassThrough, Stage, StageContext};
+use super::{CommandsFromPose, DatasetError, OdometryMode, PassThrough, Stage, StageContext};
 
 /// Counts per revolution of the identity encoders that carry calibrated angles into the
 /// decoder (resolution 5.9e-9 rad: no second quantisation).
@@ -83,14 +83,41 @@ pub fn retarget(ctx: &StageContext<'_>) -> Result<Box<dyn Stage>, DatasetError> 
 /// **odometry**: `Record::Lidar` + `Record::LidarImu` → `Record::Pose` (`world_from_torso` of
 /// hexo-lio's FAST-LIO2-class odometry, one per registered scan, world = gravity aligned at the
 /// IMU's start), with the recording's `torso_from_lidar` and `lidar_from_imu`. Recordings
-/// without `transforms["torso_from_lidar"]` pass through.
+/// without `transforms["torso_from_lidar"]` pass through, and so do, under
+/// [`OdometryMode::Auto`], recordings whose odometry ran online while recording
+/// ([`hexo_record::RecordingInfo::odometry`]): their `/odometry/pose` records are used as they
+/// are, and the reader does not decode their scans.
 ///
 /// # Errors
-/// [`DatasetError::Stage`] for a malformed transform.
+/// [`DatasetError::Stage`] for a malformed transform, or [`OdometryMode::Recorded`] on a
+/// recording without online odometry.
 pub fn odometry(ctx: &StageContext<'_>) -> Result<Box<dyn Stage>, DatasetError> {
-    let Some(cal) = ctx.calibration else {
-        return Ok(Box::new(PassThrough("odometry")));
-    };
+    match (ctx.options.odometry, &ctx.info.odometry) {
+        (OdometryMode::Auto | OdometryMode::Recorded, Some(_)) => {
+            return Ok(Box::new(PassThrough("odometry")));
+        }
+        (OdometryMode::Recorded, None) => {
+            return Err(stage_err(
+                "odometry",
+                Time::ZERO,
+                format!(
+                    "{}: --odometry recorded, but the recording has no online odometry",
+                    ctx.path.display()
+                ),
+            ));
+        }
+        _ => {}
+    }
+    match ctx.calibration.map(lio_config).transpose()?.flatten() {
+        Some(cfg) => Ok(Box::new(OdometryStage::new(cfg))),
+        None => Ok(Box::new(PassThrough("odometry"))),
+    }
+}
+
+/// hexo-lio's configuration for a recording: the default with the recording's
+/// `torso_from_lidar` and `lidar_from_imu` (default: the Mid-360's); `None` without
+/// `torso_from_lidar` (no LiDAR on the recorded body).
+fn lio_config(cal: &hexo_record::Calibration) -> Result<Option<LioConfig>, DatasetError> {
     let iso = |(t, q): &([f64; 3], [f64; 4]), what: &str| -> Result<Isometry3<f64>, DatasetError> {
         hexo_core::check_unit_quat("transform", *q, 1e-6).map_err(|e| DatasetError::Stage {
             stage: "odometry",
@@ -103,7 +130,7 @@ pub fn odometry(ctx: &StageContext<'_>) -> Result<Box<dyn Stage>, DatasetError> 
         ))
     };
     let Some(tl) = cal.transforms.get("torso_from_lidar") else {
-        return Ok(Box::new(PassThrough("odometry")));
+        return Ok(None);
     };
     let torso_from_lidar = iso(tl, "torso_from_lidar")?;
     let lidar_from_imu = match cal.transforms.get("lidar_from_imu") {
@@ -113,7 +140,67 @@ pub fn odometry(ctx: &StageContext<'_>) -> Result<Box<dyn Stage>, DatasetError> 
     let mut cfg = LioConfig::default();
     cfg.set_imu_from_lidar(&lidar_from_imu.inverse());
     cfg.set_imu_from_torso(&(torso_from_lidar * lidar_from_imu).inverse());
-    Ok(Box::new(OdometryStage::new(cfg)))
+    Ok(Some(cfg))
+}
+
+/// The odometry stage run live while recording, as a [`hexo_record::Tap`]: the exoskeleton's
+/// computer runs the LiDAR odometry online (the paper's real-time FAST-LIO module), so the
+/// recording carries `/odometry/pose` and says so in [`hexo_record::RecordingInfo::odometry`];
+/// conversion then uses those poses instead of running hexo-lio again (`--odometry rerun` still
+/// can). The poses are exactly what conversion's own odometry stage would compute.
+pub struct LiveOdometry {
+    stage: OdometryStage,
+    out: Vec<Record>,
+}
+
+impl LiveOdometry {
+    /// The name written into [`hexo_record::RecordingInfo::odometry`].
+    pub const LABEL: &'static str = concat!("hexo-lio ", env!("CARGO_PKG_VERSION"), " (online)");
+
+    /// The tap for a recording with `calibration`; `None` when it has no `torso_from_lidar`.
+    ///
+    /// # Errors
+    /// [`DatasetError::Stage`] for a malformed transform.
+    pub fn for_calibration(
+        calibration: &hexo_record::Calibration,
+    ) -> Result<Option<Self>, DatasetError> {
+        Ok(lio_config(calibration)?.map(|cfg| Self {
+            stage: OdometryStage::new(cfg),
+            out: Vec::new(),
+        }))
+    }
+
+    fn keep_poses(&mut self, out: &mut Vec<Record>) {
+        out.extend(
+            self.out
+                .drain(..)
+                .filter(|r| matches!(r, Record::Pose(_))),
+        );
+    }
+}
+
+impl hexo_record::Tap for LiveOdometry {
+    fn annotate(&self, info: &mut hexo_record::RecordingInfo) {
+        info.odometry = Some(Self::LABEL.to_owned());
+    }
+
+    fn process(
+        &mut self,
+        record: &Record,
+        out: &mut Vec<Record>,
+    ) -> Result<(), hexo_record::SourceError> {
+        if matches!(record, Record::Lidar(_) | Record::LidarImu(_)) {
+            self.stage.process(record.clone(), &mut self.out)?;
+            self.keep_poses(out);
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, out: &mut Vec<Record>) -> Result<(), hexo_record::SourceError> {
+        self.stage.finish(&mut self.out)?;
+        self.keep_poses(out);
+        Ok(())
+    }
 }
 
 /// **commands**: poses → base commands `[vx, vy, ωz, h]` ([`CommandsFromPose`]), unless
@@ -597,6 +684,10 @@ impl Stage for OdometryStage {
         "odometry"
     }
 
+    fn reads(&self, topic: &str) -> bool {
+        topic == topics::LIDAR || topic == topics::LIDAR_IMU
+    }
+
     fn process(&mut self, record: Record, out: &mut Vec<Record>) -> Result<(), DatasetError> {
         match record {
             Record::LidarImu(s) => {
@@ -609,10 +700,10 @@ impl Stage for OdometryStage {
             Record::Lidar(scan) => {
                 let stamp = scan.stamp;
                 self.scans += 1;
-                let copy = scan.clone();
-                out.push(Record::Lidar(scan));
+                // The scan is consumed, not passed on: no later stage or the assembler uses
+                // scans, and a copy of 20 k points per scan is not free.
                 self.lio
-                    .push_scan(copy, Vec::new())
+                    .push_scan(scan, Vec::new())
                     .map_err(|e| stage_err("odometry", stamp, e.to_string()))?;
             }
             Record::Pose(p) => {

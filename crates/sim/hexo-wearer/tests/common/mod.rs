@@ -40,5 +40,29 @@ pub fn record_one(
     let mut rig = Rig::new(world, cfg).expect("rig");
     let params = EpisodeParams::draw(cfg, &world.layout, task, seed, index);
     let path: PathBuf = dir.join(format!("{}_{index:03}.mcap", task.name()));
-    record_episode(&mut rig, params, &path, &mut |_, _| {}).expect("record")
+    record_episode(&mut rig, params, &path, None, &mut |_, _| {}).expect("record")
+}
+
+/// As [`record_one`], with the LiDAR odometry run live and its poses recorded.
+pub fn record_one_online_odometry(
+    world: &World,
+    cfg: &WearerConfig,
+    task: TaskKind,
+    seed: u64,
+    index: u32,
+    dir: &Path,
+) -> EpisodeSummary {
+    let mut rig = Rig::new(world, cfg).expect("rig");
+    let params = EpisodeParams::draw(cfg, &world.layout, task, seed, index);
+    let path: PathBuf = dir.join(format!("{}_{index:03}.mcap", task.name()));
+    let live = |cal: &hexo_record::Calibration| -> Result<
+        Option<Box<dyn hexo_record::Tap>>,
+        hexo_record::SourceError,
+    > {
+        Ok(
+            hexo_dataset::convert::stages::LiveOdometry::for_calibration(cal)?
+                .map(|t| Box::new(t) as Box<dyn hexo_record::Tap>),
+        )
+    };
+    record_episode(&mut rig, params, &path, Some(&live), &mut |_, _| {}).expect("record")
 }
