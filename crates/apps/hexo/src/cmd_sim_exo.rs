@@ -102,17 +102,28 @@ pub fn record(args: &RecordExoArgs) -> anyhow::Result<Vec<EpisodeSummary>> {
         Ok(hexo_dataset::convert::stages::LiveOdometry::for_calibration(cal)?
             .map(|t| Box::new(t) as Box<dyn hexo_record::Tap>))
     };
-    let live: Option<&hexo_wearer::batch::LiveTap> =
-        if args.no_online_odometry { None } else { Some(&live) };
-    let eps = record_episodes(&mut rig, task, n, args.seed, &args.out, live, &mut |k, t, d| {
-        if k != last_k {
-            last_k = k;
-            bar.set_message(format!("episode {}/{}", k + 1, n));
-        }
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-        let pos = ((f64::from(k) + (t / d.max(1e-9)).min(1.0)) / f64::from(n) * 1000.0) as u64;
-        bar.set_position(pos);
-    })?;
+    let live: Option<&hexo_wearer::batch::LiveTap> = if args.no_online_odometry {
+        None
+    } else {
+        Some(&live)
+    };
+    let eps = record_episodes(
+        &mut rig,
+        task,
+        n,
+        args.seed,
+        &args.out,
+        live,
+        &mut |k, t, d| {
+            if k != last_k {
+                last_k = k;
+                bar.set_message(format!("episode {}/{}", k + 1, n));
+            }
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let pos = ((f64::from(k) + (t / d.max(1e-9)).min(1.0)) / f64::from(n) * 1000.0) as u64;
+            bar.set_position(pos);
+        },
+    )?;
     bar.finish_and_clear();
     Ok(eps)
 }

@@ -22,7 +22,13 @@ use hexo_dataset::convert::{ConvertOptions, NoProgress, Pipeline, convert};
 use hexo_dataset::video::Codec;
 use hexo_record::{TestPatternConfig, TestPatternSource, WriterOptions, record};
 
-fn make(dir: &Path, name: &str, seconds: f64, image: Option<[u32; 2]>, exo: bool) -> std::path::PathBuf {
+fn make(
+    dir: &Path,
+    name: &str,
+    seconds: f64,
+    image: Option<[u32; 2]>,
+    exo: bool,
+) -> std::path::PathBuf {
     let cfg = TestPatternConfig {
         episodes: 2,
         episode_s: 0.5 * seconds,
@@ -106,7 +112,11 @@ fn main() {
         ("teleop, lerobot-v3", &teleop, Format::LeRobotV3),
         ("teleop, lerobot-v2.1", &teleop, Format::LeRobotV21),
         ("teleop, dexvla-hdf5", &teleop, Format::DexVlaHdf5),
-        ("exo + Mid-360 (online odometry), lerobot-v3", &exo, Format::LeRobotV3),
+        (
+            "exo + Mid-360 (online odometry), lerobot-v3",
+            &exo,
+            Format::LeRobotV3,
+        ),
     ] {
         let o = ConvertOptions {
             format,
@@ -122,7 +132,13 @@ fn main() {
     }
     let vs = 10.0;
     for size in [[320, 240], [640, 480]] {
-        let video = make(dir.path(), &format!("video{}.mcap", size[0]), vs, Some(size), false);
+        let video = make(
+            dir.path(),
+            &format!("video{}.mcap", size[0]),
+            vs,
+            Some(size),
+            false,
+        );
         let v3 = ConvertOptions::default();
         for (name, codec, preset) in [
             ("av1 preset 10 (default)", Codec::Av1, None),
@@ -145,7 +161,13 @@ fn main() {
     // Memory: 15 s vs 60 s recordings, with cameras (H.264 ultrafast to keep the run short).
     let exe = std::env::current_exe().unwrap();
     for secs in [15.0, 60.0] {
-        let rec = make(dir.path(), &format!("mem{secs}.mcap"), secs, Some([640, 480]), false);
+        let rec = make(
+            dir.path(),
+            &format!("mem{secs}.mcap"),
+            secs,
+            Some([640, 480]),
+            false,
+        );
         let o = dir.path().join(format!("mem{secs}"));
         let outp = std::process::Command::new(&exe)
             .env(

@@ -72,7 +72,8 @@ pub trait Stage {
 /// Topics that only stages use (the assembler does not): the LiDAR scans and the LiDAR's IMU,
 /// ~95 % of an exoskeleton recording's bytes. When no stage reads them (online odometry was
 /// recorded), the reader skips decoding them.
-pub const SKIPPABLE_TOPICS: [&str; 2] = [hexo_record::topics::LIDAR, hexo_record::topics::LIDAR_IMU];
+pub const SKIPPABLE_TOPICS: [&str; 2] =
+    [hexo_record::topics::LIDAR, hexo_record::topics::LIDAR_IMU];
 
 /// Where the poses behind the base commands come from.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -402,6 +403,7 @@ pub fn episode_key(path: &Path, file_len: u64, episode: u32) -> String {
 /// Recording errors.
 pub fn probe_layout(path: &Path, options: &ConvertOptions) -> Result<Layout, DatasetError> {
     let mut reader = RecordingReader::open(path)?;
+    reader.skip_topics(&SKIPPABLE_TOPICS);
     let mut sizes: [Option<(u32, u32)>; 3] = [None; 3];
     let mut first: Option<Time> = None;
     while let Some(e) = reader.next() {
@@ -528,11 +530,11 @@ fn convert_one(
         (pipeline.odometry)(&ctx)?,
         (pipeline.commands)(&ctx)?,
     ];
-    for topic in SKIPPABLE_TOPICS {
-        if !chain.iter().any(|s| s.reads(topic)) {
-            reader.skip_topic(topic);
-        }
-    }
+    let unread: Vec<&str> = SKIPPABLE_TOPICS
+        .into_iter()
+        .filter(|topic| !chain.iter().any(|s| s.reads(topic)))
+        .collect();
+    reader.skip_topics(&unread);
     let mut asm = Assembler::new(path, reader.file_len(), &info, writer.layout(), options);
     let mut bufs: Vec<Vec<Record>> = vec![Vec::new(); chain.len() + 1];
     let mut first: Option<Time> = None;

@@ -4,9 +4,9 @@
 //! [`RecordError::Damaged`] naming the file, the byte offset where the good data ends, the last
 //! channel and the last time read, and then nothing.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::fs::File;
-use std::io::{BufReader, Read};
+use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use hexo_core::Time;
@@ -35,7 +35,7 @@ struct ChannelInfo {
 /// Reads a hexo MCAP recording front to back.
 pub struct RecordingReader {
     path: PathBuf,
-    file: BufReader<File>,
+    file: Ahead,
     reader: LinearReader,
     /// Bytes handed to the MCAP state machine so far.
     delivered: u64,
@@ -51,6 +51,11 @@ pub struct RecordingReader {
     counts: BTreeMap<String, u64>,
     skipped: BTreeMap<String, u64>,
     skip: Vec<String>,
+    /// File byte ranges passed over unread (whole chunks of skipped topics with their message
+    /// indexes, found in the summary), sorted.
+    skip_ranges: VecDeque<(u64, u64)>,
+    /// Bytes of the file passed over so far.
+    skipped_bytes: u64,
     file_len: u64,
 }
 
@@ -73,7 +78,7 @@ impl RecordingReader {
             .with_record_length_limit(1 << 31);
         let mut this = Self {
             path: path.to_owned(),
-            file: BufReader::with_capacity(1 << 20, file),
+            file: Ahead::new(file, 1 << 20),
             reader: LinearReader::new_with_options(options),
             delivered: 0,
             good_offset: 0,
@@ -86,6 +91,8 @@ impl RecordingReader {
             counts: BTreeMap::new(),
             skipped: BTreeMap::new(),
             skip: Vec::new(),
+            skip_ranges: VecDeque::new(),
+            skipped_bytes: 0,
             file_len,
         };
         match this.advance() {
@@ -109,10 +116,10 @@ impl RecordingReader {
         self.file_len
     }
 
-    /// Bytes read so far (for progress bars).
+    /// File offset read up to (for progress bars).
     #[must_use]
     pub fn position(&self) -> u64 {
-        self.delivered
+        self.delivered + self.skipped_bytes
     }
 
     /// The `hexo.recording` metadata, if the file has it.
@@ -141,9 +148,24 @@ impl RecordingReader {
     }
 
     /// Stops decoding messages on `topic` (they are counted in [`Self::skipped`]): a reader
-    /// that needs no LiDAR scans saves decoding ~20 k points per scan. Chunks are still read
-    /// and CRC-checked, so damage is found and reported as before.
+    /// that needs no LiDAR scans saves decoding ~20 k points per scan. When the file is complete
+    /// (it has its summary), chunks that hold nothing but skipped topics are not even read (hexo
+    /// writes each scan in a chunk of its own, so an exoskeleton recording's scans, ~95 % of its
+    /// bytes, are passed over); their messages are not counted. Every chunk that is read is
+    /// CRC-checked, so damage is found and reported as before.
     pub fn skip_topic(&mut self, topic: &str) {
+        self.skip_topics(&[topic]);
+    }
+
+    /// [`Self::skip_topic`] for several topics at once (the summary is read once).
+    pub fn skip_topics(&mut self, topics: &[&str]) {
+        for &topic in topics {
+            self.skip_one(topic);
+        }
+        self.plan_skips();
+    }
+
+    fn skip_one(&mut self, topic: &str) {
         if !self.skip.iter().any(|t| t == topic) {
             self.skip.push(topic.to_owned());
         }
@@ -156,6 +178,42 @@ impl RecordingReader {
             self.pending = None;
             *self.skipped.entry(topic.to_owned()).or_default() += 1;
         }
+    }
+
+    /// Finds, in the summary, the chunks ahead that hold only skipped topics.
+    fn plan_skips(&mut self) {
+        if self.skip.is_empty() {
+            return;
+        }
+        let Some(summary) = read_summary(&self.path, self.file_len) else {
+            return;
+        };
+        let skipped: Vec<u16> = summary
+            .channels
+            .iter()
+            .filter(|(_, c)| self.skip.iter().any(|t| *t == c.topic))
+            .map(|(id, _)| *id)
+            .collect();
+        let from = self.delivered + self.skipped_bytes;
+        let mut ranges: Vec<(u64, u64)> = summary
+            .chunk_indexes
+            .iter()
+            .filter(|ci| {
+                ci.chunk_start_offset >= from
+                    && !ci.message_index_offsets.is_empty()
+                    && ci
+                        .message_index_offsets
+                        .keys()
+                        .all(|id| skipped.contains(id))
+            })
+            .map(|ci| {
+                let start = ci.chunk_start_offset;
+                (start, start + ci.chunk_length + ci.message_index_length)
+            })
+            .filter(|&(_, end)| end <= self.file_len)
+            .collect();
+        ranges.sort_unstable();
+        self.skip_ranges = ranges.into();
     }
 
     fn damage(&mut self, reason: String) -> RecordError {
@@ -260,12 +318,13 @@ impl RecordingReader {
                     return None;
                 }
                 Some(Err(mcap::McapError::UnexpectedEof)) => {
-                    let reason = if self.delivered == self.good_offset {
+                    let at = self.delivered + self.skipped_bytes;
+                    let reason = if at == self.good_offset {
                         "file ends without the MCAP footer (recording was not finished)".to_owned()
                     } else {
                         format!(
                             "file ends inside a record ({} bytes after the last complete one)",
-                            self.delivered - self.good_offset
+                            at - self.good_offset
                         )
                     };
                     return Some(Err(self.damage(reason)));
@@ -279,7 +338,13 @@ impl RecordingReader {
             match event {
                 LinearReadEvent::ReadRequest(n) => {
                     let buf = self.reader.insert(n);
-                    let got = match read_some(&mut self.file, buf) {
+                    let got = match read_some(
+                        &mut self.file,
+                        &mut self.skip_ranges,
+                        self.delivered + self.skipped_bytes,
+                        &mut self.skipped_bytes,
+                        buf,
+                    ) {
                         Ok(k) => k,
                         Err(e) => {
                             self.done = true;
@@ -293,18 +358,38 @@ impl RecordingReader {
                     self.delivered += got as u64;
                 }
                 LinearReadEvent::Record { data, opcode } => {
-                    if let Some(ch) = message_channel(opcode, data)
-                        .and_then(|id| self.channels.get(&id))
-                        .filter(|c| !c.decode)
+                    // Messages on declared channels (nearly every record) are decoded straight
+                    // from the reader's buffer, without an owned copy.
+                    if let Some((id, log_time, payload)) = message_parts(opcode, data)
+                        && let Some(ch) = self.channels.get(&id)
                     {
-                        bump(&mut self.skipped, &ch.topic);
-                        self.good_offset = self.delivered;
-                        continue;
+                        self.good_offset = self.delivered + self.skipped_bytes;
+                        if !ch.decode {
+                            bump(&mut self.skipped, &ch.topic);
+                            continue;
+                        }
+                        return Some(match codec::decode(&ch.topic, payload, log_time) {
+                            Ok(record) => {
+                                bump(&mut self.counts, &ch.topic);
+                                self.last = Some((id, log_time));
+                                Ok(Entry { log_time, record })
+                            }
+                            Err(e) => {
+                                self.done = true;
+                                Err(RecordError::Decode {
+                                    path: self.path.clone(),
+                                    topic: ch.topic.clone(),
+                                    time: log_time,
+                                    offset: self.good_offset,
+                                    reason: e.to_string(),
+                                })
+                            }
+                        });
                     }
                     // The reader asks for exactly what it needs, so everything delivered so far
                     // belongs to records it has accepted (whole chunks, CRC-checked).
                     let parsed = mcap::parse_record(opcode, data).map(McapRecord::into_owned);
-                    self.good_offset = self.delivered;
+                    self.good_offset = self.delivered + self.skipped_bytes;
                     let record = match parsed {
                         Ok(r) => r,
                         Err(e) => return Some(Err(self.damage(e.to_string()))),
@@ -333,24 +418,120 @@ fn bump(counts: &mut BTreeMap<String, u64>, topic: &str) {
     }
 }
 
-/// The channel of an MCAP message record (its first two bytes, little-endian), read before
-/// parsing, so a message on a skipped channel is counted without being copied.
-fn message_channel(opcode: u8, data: &[u8]) -> Option<u16> {
-    (opcode == mcap::records::op::MESSAGE && data.len() >= 2)
-        .then(|| u16::from_le_bytes([data[0], data[1]]))
+/// Channel id, log time and payload of an MCAP message record, read in place (the record is
+/// `channel_id u16, sequence u32, log_time u64, publish_time u64, data`, little-endian).
+fn message_parts(opcode: u8, data: &[u8]) -> Option<(u16, Time, &[u8])> {
+    if opcode != mcap::records::op::MESSAGE {
+        return None;
+    }
+    let id = u16::from_le_bytes(data.get(0..2)?.try_into().ok()?);
+    let raw = u64::from_le_bytes(data.get(6..14)?.try_into().ok()?);
+    let payload = data.get(22..)?;
+    Some((id, Time(i64::try_from(raw).unwrap_or(i64::MAX)), payload))
 }
 
-fn read_some(file: &mut BufReader<File>, buf: &mut [u8]) -> std::io::Result<usize> {
+/// A read-ahead buffer over the file that never reads ahead into a range the reader is going
+/// to pass over (a `BufReader` would fill its whole buffer, i.e. read the skipped scan chunks).
+struct Ahead {
+    file: File,
+    buf: Vec<u8>,
+    /// Unread bytes are `buf[at..len]`.
+    at: usize,
+    len: usize,
+}
+
+impl Ahead {
+    fn new(file: File, capacity: usize) -> Self {
+        Self {
+            file,
+            buf: vec![0; capacity],
+            at: 0,
+            len: 0,
+        }
+    }
+
+    /// Reads up to `out.len()` bytes, reading ahead by at most `limit` bytes.
+    fn read(&mut self, out: &mut [u8], limit: u64) -> std::io::Result<usize> {
+        if self.at == self.len {
+            let cap = usize::try_from(limit).map_or(self.buf.len(), |l| l.min(self.buf.len()));
+            if out.len() >= cap {
+                let n = cap.max(1).min(out.len());
+                return self.file.read(&mut out[..n]);
+            }
+            self.len = self.file.read(&mut self.buf[..cap])?;
+            self.at = 0;
+        }
+        let k = out.len().min(self.len - self.at);
+        out[..k].copy_from_slice(&self.buf[self.at..self.at + k]);
+        self.at += k;
+        Ok(k)
+    }
+
+    /// Moves to file offset `to` (dropping what was read ahead).
+    fn seek(&mut self, to: u64) -> std::io::Result<()> {
+        self.at = 0;
+        self.len = 0;
+        self.file.seek(SeekFrom::Start(to)).map(|_| ())
+    }
+}
+
+/// Fills `buf` from the file at offset `pos`, passing over the `skip` ranges (seeking past
+/// each one it reaches and adding its length to `skipped`); fewer bytes only at the end of the
+/// file.
+fn read_some(
+    file: &mut Ahead,
+    skip: &mut VecDeque<(u64, u64)>,
+    mut pos: u64,
+    skipped: &mut u64,
+    buf: &mut [u8],
+) -> std::io::Result<usize> {
     let mut filled = 0;
     while filled < buf.len() {
-        match file.read(&mut buf[filled..]) {
+        while let Some(&(start, end)) = skip.front() {
+            if pos >= end {
+                skip.pop_front();
+            } else if pos >= start {
+                file.seek(end)?;
+                *skipped += end - pos;
+                pos = end;
+                skip.pop_front();
+            } else {
+                break;
+            }
+        }
+        let limit = skip.front().map_or(u64::MAX, |&(start, _)| start - pos);
+        match file.read(&mut buf[filled..], limit) {
             Ok(0) => break,
-            Ok(k) => filled += k,
+            Ok(k) => {
+                filled += k;
+                pos += k as u64;
+            }
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
             Err(e) => return Err(e),
         }
     }
     Ok(filled)
+}
+
+/// The summary section of a complete MCAP file (`None` without one, e.g. a file cut by a crash).
+fn read_summary(path: &Path, file_len: u64) -> Option<mcap::Summary> {
+    use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
+    let mut file = File::open(path).ok()?;
+    let mut reader =
+        SummaryReader::new_with_options(SummaryReaderOptions::default().with_file_size(file_len));
+    while let Some(event) = reader.next_event() {
+        match event.ok()? {
+            SummaryReadEvent::ReadRequest(n) => {
+                let k = file.read(reader.insert(n)).ok()?;
+                reader.notify_read(k);
+            }
+            SummaryReadEvent::SeekRequest(to) => {
+                let at = file.seek(to).ok()?;
+                reader.notify_seeked(at);
+            }
+        }
+    }
+    reader.finish()
 }
 
 fn parse_info(m: &BTreeMap<String, String>) -> Result<RecordingInfo, String> {

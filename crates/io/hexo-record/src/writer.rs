@@ -243,6 +243,12 @@ impl<W: Write + Seek> RecordingWriter<W> {
             stamp,
         })?;
         let channel_id = self.channel(topic)?;
+        // Each LiDAR scan goes into a chunk of its own, so that a reader that needs no scans
+        // (conversion with the online odometry's poses) passes over them unread.
+        let own_chunk = matches!(record, Record::Lidar(_));
+        if own_chunk {
+            self.flush()?;
+        }
         codec::encode(record, &mut self.buf);
         let header = mcap::records::MessageHeader {
             channel_id,
@@ -253,6 +259,9 @@ impl<W: Write + Seek> RecordingWriter<W> {
         self.sequence = self.sequence.wrapping_add(1);
         if let Err(e) = self.mcap.write_to_known_channel(&header, &self.buf) {
             return Err(self.mcap_err(e));
+        }
+        if own_chunk {
+            self.flush()?;
         }
         *self.stats.messages.entry(topic.to_owned()).or_default() += 1;
         self.stats.span = Some(match self.stats.span {

@@ -231,3 +231,116 @@ fn negative_stamps_are_refused_and_the_file_stays_readable() {
         .collect();
     assert_eq!(got, vec![ok]);
 }
+
+/// Everything but the LiDAR topics, in order.
+fn without_lidar(records: &[Record]) -> Vec<Record> {
+    records
+        .iter()
+        .filter(|r| !matches!(r, Record::Lidar(_) | Record::LidarImu(_)))
+        .cloned()
+        .collect()
+}
+
+#[test]
+fn skipped_topics_are_passed_over_and_the_rest_reads_unchanged() {
+    let dir = tempfile::tempdir().unwrap();
+    for compression in [Compression::Zstd, Compression::None] {
+        let opts = WriterOptions {
+            compression,
+            ..Default::default()
+        };
+        let (path, expected) = write_file(dir.path(), &opts);
+        let len = std::fs::metadata(&path).unwrap().len();
+        let mut reader = RecordingReader::open(&path).unwrap();
+        reader.skip_topics(&["/livox/lidar", "/livox/imu"]);
+        let got: Vec<Record> = reader.by_ref().map(|e| e.unwrap().record).collect();
+        assert!(got == without_lidar(&expected), "{compression:?}");
+        assert_eq!(reader.position(), len, "read to the end");
+        assert!(!reader.counts().contains_key("/livox/lidar"));
+        assert!(reader.skipped().get("/livox/imu").copied().unwrap_or(0) > 0);
+    }
+}
+
+#[test]
+fn scans_are_written_in_chunks_of_their_own_and_skipped_unread() {
+    let dir = tempfile::tempdir().unwrap();
+    let (path, expected) = write_file(dir.path(), &WriterOptions::default());
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let lidar = summary
+        .channels
+        .values()
+        .find(|c| c.topic == "/livox/lidar")
+        .unwrap()
+        .id;
+    let scans = expected
+        .iter()
+        .filter(|r| matches!(r, Record::Lidar(_)))
+        .count();
+    let own: Vec<_> = summary
+        .chunk_indexes
+        .iter()
+        .filter(|ci| ci.message_index_offsets.contains_key(&lidar))
+        .collect();
+    assert_eq!(own.len(), scans, "one chunk per scan");
+    assert!(own.iter().all(|ci| ci.message_index_offsets.len() == 1));
+    // The reader passes over those chunks: it yields the same records either way, and a chunk
+    // of scans corrupted on disk goes unnoticed only because it is not read.
+    let ci = own[own.len() / 2];
+    let mut bad = bytes.clone();
+    let mid = usize::try_from(ci.chunk_start_offset + ci.chunk_length / 2).unwrap();
+    for b in &mut bad[mid..mid + 16] {
+        *b ^= 0x5a;
+    }
+    let bad_path = dir.path().join("bad_scan.mcap");
+    std::fs::write(&bad_path, &bad).unwrap();
+    let mut reader = RecordingReader::open(&bad_path).unwrap();
+    reader.skip_topic("/livox/lidar");
+    let got: Vec<Record> = reader.map(|e| e.unwrap().record).collect();
+    let want: Vec<Record> = expected
+        .iter()
+        .filter(|r| !matches!(r, Record::Lidar(_)))
+        .cloned()
+        .collect();
+    assert!(got == want);
+    // Read without skipping, the same file reports the damage.
+    let errors = RecordingReader::open(&bad_path)
+        .unwrap()
+        .filter(Result::is_err)
+        .count();
+    assert_eq!(errors, 1);
+}
+
+#[test]
+fn skipping_on_a_truncated_file_reads_up_to_the_same_damage() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = WriterOptions {
+        chunk_size: 16 << 10,
+        flush_interval_s: 0.2,
+        ..Default::default()
+    };
+    let (path, _) = write_file(dir.path(), &opts);
+    let bytes = std::fs::read(&path).unwrap();
+    let cut_path = dir.path().join("cut.mcap");
+    std::fs::write(&cut_path, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let read = |skip: bool| {
+        let mut r = RecordingReader::open(&cut_path).unwrap();
+        if skip {
+            r.skip_topics(&["/livox/lidar", "/livox/imu"]);
+        }
+        let mut got = Vec::new();
+        let mut damage = None;
+        for e in r {
+            match e {
+                Ok(e) => got.push(e.record),
+                Err(RecordError::Damaged(d)) => damage = Some(d),
+                Err(e) => panic!("{e}"),
+            }
+        }
+        (got, damage.expect("damage"))
+    };
+    let (all, d_all) = read(false);
+    let (some, d_some) = read(true);
+    assert!(some == without_lidar(&all));
+    assert_eq!(d_all.offset, d_some.offset);
+}

@@ -7,7 +7,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use hexo_record::{Calibration, RecordingStats, Source as _, SourceError, Tap, Tapped, WriterOptions, record};
+use hexo_record::{
+    Calibration, RecordingStats, Source as _, SourceError, Tap, Tapped, WriterOptions, record,
+};
 
 use crate::error::WearerError;
 use crate::script::{EpisodeParams, Script, TaskKind};
@@ -61,7 +63,9 @@ pub fn record_episode(
     let tw = TruthWriter::create(&truth)?;
     let mut src = WearerSource::new(rig, script, Some(tw));
     let tap = match (live, src.calibration()) {
-        (Some(f), Some(cal)) => f(&cal).map_err(|e| WearerError::Config(format!("live tap: {e}")))?,
+        (Some(f), Some(cal)) => {
+            f(&cal).map_err(|e| WearerError::Config(format!("live tap: {e}")))?
+        }
         _ => None,
     };
     let mut on_progress = |t: hexo_core::Time| progress(t.as_secs_f64(), duration);

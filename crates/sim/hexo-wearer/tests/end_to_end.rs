@@ -269,13 +269,18 @@ fn walk_place_toy_commands_follow_the_torso() {
     let dir = tempfile::tempdir().expect("tmp");
     // Recorded as the exoskeleton's computer does: the LiDAR odometry runs live and its poses
     // go into the recording.
-    let ep = common::record_one_online_odometry(&world, &cfg, TaskKind::WalkPlaceToy, 2, 0, dir.path());
+    let ep =
+        common::record_one_online_odometry(&world, &cfg, TaskKind::WalkPlaceToy, 2, 0, dir.path());
     let reader = RecordingReader::open(&ep.recording).expect("open");
     assert_eq!(
         reader.info().and_then(|i| i.odometry.clone()).as_deref(),
         Some(hexo_dataset::convert::stages::LiveOdometry::LABEL)
     );
-    assert!(ep.messages.get("/odometry/pose").copied().unwrap_or(0) > 50, "{:?}", ep.messages);
+    assert!(
+        ep.messages.get("/odometry/pose").copied().unwrap_or(0) > 50,
+        "{:?}",
+        ep.messages
+    );
     let ds = dir.path().join("ds");
     let report = convert(
         std::slice::from_ref(&ep.recording),
@@ -302,10 +307,13 @@ fn walk_place_toy_commands_follow_the_torso() {
     .expect("convert, odometry rerun");
     assert_eq!(rerun.episodes, 1, "{rerun:?}");
     let a = read_episode(&ds, Format::LeRobotV3, &episode_record(&ds, 0)).expect("episode");
-    let b = read_episode(&rerun_ds, Format::LeRobotV3, &episode_record(&rerun_ds, 0))
-        .expect("episode");
+    let b =
+        read_episode(&rerun_ds, Format::LeRobotV3, &episode_record(&rerun_ds, 0)).expect("episode");
     assert_eq!(a.actions.len(), b.actions.len());
-    assert!(a.actions == b.actions, "recorded vs rerun odometry actions differ");
+    assert!(
+        a.actions == b.actions,
+        "recorded vs rerun odometry actions differ"
+    );
     let acc = accuracy(&ds, &ep.recording, &ep.truth, &ik);
     eprintln!(
         "Walk & PlaceToy accuracy: {}",

@@ -171,11 +171,7 @@ impl LiveOdometry {
     }
 
     fn keep_poses(&mut self, out: &mut Vec<Record>) {
-        out.extend(
-            self.out
-                .drain(..)
-                .filter(|r| matches!(r, Record::Pose(_))),
-        );
+        out.extend(self.out.drain(..).filter(|r| matches!(r, Record::Pose(_))));
     }
 }
 
