@@ -9,7 +9,7 @@
 //!   scans), as recording-seconds per wall-second (× real time), median of 5 runs;
 //! - throughput with three 30 fps cameras at the simulator's recorded 320 × 240 and at the
 //!   D455's 640 × 480, for AV1 (LeRobot's default; presets 10 and 12) and H.264 (veryfast,
-//!   ultrafast), median of 3 runs;
+//!   ultrafast), median of 3 runs at 320 × 240, one at 640 × 480;
 //! - peak resident memory of a conversion of a 15 s and a 60 s recording (child processes),
 //!   which must stay flat with length.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // acceptable in benchmarks
@@ -130,7 +130,7 @@ fn main() {
             rt(t, seconds)
         );
     }
-    let vs = 10.0;
+    let vs = 30.0;
     for size in [[320, 240], [640, 480]] {
         let video = make(
             dir.path(),
@@ -149,7 +149,8 @@ fn main() {
             let mut o = v3.clone();
             o.writer.video.codec = codec;
             o.writer.video.preset = preset.map(str::to_owned);
-            let t = median((0..3).map(|_| time_convert(&video, &out, &o)).collect());
+            let runs = if size[0] <= 320 { 3 } else { 1 };
+            let t = median((0..runs).map(|_| time_convert(&video, &out, &o)).collect());
             println!(
                 "3 cameras {}x{}@30, {name}: {t:.2} s for {vs} s: {:.1}x real time",
                 size[0],

@@ -1,5 +1,5 @@
 //! Times `convert` on one recording, for profiling (`perf record`):
-//! `convert_timing make-exo|make-video FILE SECONDS` writes an exoskeleton-shaped test pattern
+//! `convert_timing make-exo|make-video|make-teleop FILE SECONDS` writes an exoskeleton-shaped test pattern
 //! (no cameras) or a teleoperation-shaped one with three 320 × 240 cameras;
 //! (env `CODEC=h264|av1`, `PRESET=…` pick the video encoder)
 //! `convert_timing FILE OUT REPEATS` converts FILE into OUT (LeRobot v3) REPEATS times.
@@ -13,7 +13,7 @@ use hexo_record::{TestPatternConfig, TestPatternSource, WriterOptions, record};
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
-    if let Some(kind @ ("make-exo" | "make-video")) = a.get(1).map(String::as_str) {
+    if let Some(kind @ ("make-exo" | "make-video" | "make-teleop")) = a.get(1).map(String::as_str) {
         let secs: f64 = a[3].parse().unwrap();
         let cfg = TestPatternConfig {
             episodes: 2,

@@ -114,7 +114,9 @@ pub fn write_episode_table(path: &Path, t: &EpisodeTable<'_>) -> Result<(), Data
     write_batch(path, &batch)
 }
 
-/// Writes one record batch to a Parquet file (snappy, dictionary on).
+/// Writes one record batch to a Parquet file (snappy, no dictionary: the columns are continuous
+/// floats, which dictionary encoding only hashes to fall back to plain pages; constant integer
+/// columns compress to almost nothing with snappy alone).
 ///
 /// # Errors
 /// [`DatasetError::Parquet`] / [`DatasetError::Io`].
@@ -123,7 +125,7 @@ pub fn write_batch(path: &Path, batch: &RecordBatch) -> Result<(), DatasetError>
     let file = File::create(path).map_err(crate::error::io(path))?;
     let props = WriterProperties::builder()
         .set_compression(Compression::SNAPPY)
-        .set_dictionary_enabled(true)
+        .set_dictionary_enabled(false)
         .build();
     let mut w =
         ArrowWriter::try_new(file, batch.schema(), Some(props)).map_err(|e| err(e.to_string()))?;
