@@ -42,6 +42,9 @@ fn main() {
         let _ = std::fs::remove_dir_all(&out);
         let t = Instant::now();
         let mut o = ConvertOptions::default();
+        if std::env::var("FORMAT").as_deref() == Ok("hdf5") {
+            o.format = hexo_dataset::Format::DexVlaHdf5;
+        }
         if let Ok(c) = std::env::var("CODEC") {
             o.writer.video.codec = if c == "h264" {
                 hexo_dataset::video::Codec::H264

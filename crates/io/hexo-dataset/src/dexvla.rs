@@ -31,7 +31,16 @@ pub struct Hdf5Episode {
     prev_state: Option<[f32; crate::layout::STATE_DIM]>,
     fps: f32,
     n: usize,
+    /// Rows of qpos, joint_positions, qvel, action not yet written (one HDF5 write per
+    /// [`ROW_BLOCK`] frames instead of a resize and a write per frame and dataset).
+    pending: [Vec<f32>; 4],
+    /// Frames written to the low-dimensional datasets so far.
+    written: usize,
 }
+
+/// Frames of low-dimensional data per HDF5 write (= the datasets' chunk rows).
+#[cfg(feature = "hdf5")]
+const ROW_BLOCK: usize = 256;
 
 #[cfg(feature = "hdf5")]
 impl Hdf5Episode {
@@ -130,6 +139,8 @@ impl Hdf5Episode {
             prev_state: None,
             fps,
             n: 0,
+            pending: Default::default(),
+            written: 0,
         })
     }
 
@@ -142,8 +153,8 @@ impl Hdf5Episode {
         frame: &crate::layout::Frame,
         images: &[Option<hexo_record::jpeg::RgbImage>],
     ) -> Result<(), DatasetError> {
-        use crate::layout::{ACTION_DIM, STATE_DIM};
-        use ndarray::{ArrayView2, ArrayView4, s};
+        use crate::layout::STATE_DIM;
+        use ndarray::{ArrayView4, s};
         let e = |err: hdf5_metno::Error| DatasetError::Hdf5 {
             path: self.path.clone(),
             reason: err.to_string(),
@@ -158,18 +169,13 @@ impl Hdf5Episode {
                 .collect(),
             None => vec![0.0; STATE_DIM],
         };
-        for (ds, row, dim) in [
-            (&self.qpos, &frame.state[..], STATE_DIM),
-            (&self.joint_positions, &frame.state[..], STATE_DIM),
-            (&self.qvel, &qv[..], STATE_DIM),
-            (&self.action, &frame.action[..], ACTION_DIM),
-        ] {
-            ds.resize((k + 1, dim)).map_err(e)?;
-            let view = ArrayView2::from_shape((1, dim), row).map_err(|x| DatasetError::Hdf5 {
-                path: self.path.clone(),
-                reason: x.to_string(),
-            })?;
-            ds.write_slice(view, s![k..k + 1, ..]).map_err(e)?;
+        for (buf, row) in self.pending.iter_mut().zip([
+            &frame.state[..],
+            &frame.state[..],
+            &qv[..],
+            &frame.action[..],
+        ]) {
+            buf.extend_from_slice(row);
         }
         for ((ds, w, h), img) in self.images.iter().zip(images) {
             let Some(img) = img else {
@@ -198,6 +204,43 @@ impl Hdf5Episode {
         }
         self.prev_state = Some(frame.state);
         self.n += 1;
+        if self.n - self.written >= ROW_BLOCK {
+            self.write_rows()?;
+        }
+        Ok(())
+    }
+
+    /// Writes the pending low-dimensional rows.
+    fn write_rows(&mut self) -> Result<(), DatasetError> {
+        use crate::layout::{ACTION_DIM, STATE_DIM};
+        use ndarray::{ArrayView2, s};
+        let (from, to) = (self.written, self.n);
+        if to == from {
+            return Ok(());
+        }
+        let e = |err: hdf5_metno::Error| DatasetError::Hdf5 {
+            path: self.path.clone(),
+            reason: err.to_string(),
+        };
+        for (ds, buf, dim) in [
+            (&self.qpos, &self.pending[0], STATE_DIM),
+            (&self.joint_positions, &self.pending[1], STATE_DIM),
+            (&self.qvel, &self.pending[2], STATE_DIM),
+            (&self.action, &self.pending[3], ACTION_DIM),
+        ] {
+            ds.resize((to, dim)).map_err(e)?;
+            let view = ArrayView2::from_shape((to - from, dim), &buf[..]).map_err(|x| {
+                DatasetError::Hdf5 {
+                    path: self.path.clone(),
+                    reason: x.to_string(),
+                }
+            })?;
+            ds.write_slice(view, s![from..to, ..]).map_err(e)?;
+        }
+        for buf in &mut self.pending {
+            buf.clear();
+        }
+        self.written = to;
         Ok(())
     }
 
@@ -205,7 +248,8 @@ impl Hdf5Episode {
     ///
     /// # Errors
     /// [`DatasetError::Hdf5`].
-    pub fn finish(self) -> Result<(), DatasetError> {
+    pub fn finish(mut self) -> Result<(), DatasetError> {
+        self.write_rows()?;
         self.file.flush().map_err(|err| DatasetError::Hdf5 {
             path: self.path.clone(),
             reason: err.to_string(),

@@ -153,7 +153,8 @@ fn h5py_reads_our_dexvla_episodes_as_dexvla_does() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let rec = common::make_recording(dir.path(), "rec.mcap", common::cfg(2, 1.0, 4));
+    // 10 s episodes: 300 frames, more than one 256-row block of the low-dimensional datasets.
+    let rec = common::make_recording(dir.path(), "rec.mcap", common::cfg(2, 10.0, 4));
     let out = dir.path().join("h5");
     let report = common::run(&[rec.clone()], &out, &common::options(Format::DexVlaHdf5));
     assert_eq!(report.episodes, 2);
