@@ -85,7 +85,8 @@ pub enum OdometryMode {
     Auto,
     /// Always the recording's online poses; a recording without them is an error.
     Recorded,
-    /// Always hexo-lio on the recording's scans (recorded poses are dropped).
+    /// Always hexo-lio on the recording's scans when it has a LiDAR calibration (recorded
+    /// poses are then dropped).
     Rerun,
 }
 

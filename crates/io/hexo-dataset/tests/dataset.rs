@@ -499,3 +499,42 @@ fn check_reports_limit_velocity_and_jump_violations() {
     );
     assert!(clean.clean(), "{clean:?}");
 }
+
+#[test]
+fn odometry_mode_picks_recorded_poses_or_refuses() {
+    use hexo_dataset::convert::{OdometryMode, StageContext, stages};
+    use hexo_record::{DataSource, RecordingInfo};
+    let info = |odometry: Option<&str>| RecordingInfo {
+        source: DataSource::Exo,
+        simulated: true,
+        robot_type: "Unitree_G1_Inspire".to_owned(),
+        producer: "test".to_owned(),
+        clock: "sim".to_owned(),
+        odometry: odometry.map(str::to_owned),
+    };
+    let stage = |odometry: Option<&str>, mode: OdometryMode| {
+        let info = info(odometry);
+        let options = ConvertOptions {
+            odometry: mode,
+            ..Default::default()
+        };
+        let ctx = StageContext {
+            path: Path::new("rec.mcap"),
+            info: &info,
+            calibration: None,
+            options: &options,
+        };
+        stages::odometry(&ctx).map(|s| s.reads(hexo_record::topics::LIDAR))
+    };
+    // Online poses are used as they are: the stage reads no scans.
+    assert!(!stage(Some("hexo-lio"), OdometryMode::Auto).unwrap());
+    assert!(!stage(Some("hexo-lio"), OdometryMode::Recorded).unwrap());
+    // `recorded` without online poses is refused, naming the file.
+    let err = stage(None, OdometryMode::Recorded).unwrap_err().to_string();
+    assert!(
+        err.contains("rec.mcap") && err.contains("no online odometry"),
+        "{err}"
+    );
+    // Without a LiDAR calibration there is nothing to run the odometry on.
+    assert!(!stage(None, OdometryMode::Rerun).unwrap());
+}
