@@ -98,14 +98,10 @@ pub fn record(args: &RecordExoArgs) -> anyhow::Result<Vec<EpisodeSummary>> {
     );
     let n = args.episodes;
     let mut last_k = u32::MAX;
-    let live = |cal: &hexo_record::Calibration| -> Result<Option<Box<dyn hexo_record::Tap>>, hexo_record::SourceError> {
-        Ok(hexo_dataset::convert::stages::LiveOdometry::for_calibration(cal)?
-            .map(|t| Box::new(t) as Box<dyn hexo_record::Tap>))
-    };
     let live: Option<&hexo_wearer::batch::LiveTap> = if args.no_online_odometry {
         None
     } else {
-        Some(&live)
+        Some(&hexo_dataset::convert::stages::LiveOdometry::tap)
     };
     let eps = record_episodes(
         &mut rig,

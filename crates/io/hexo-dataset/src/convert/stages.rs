@@ -170,6 +170,17 @@ impl LiveOdometry {
         }))
     }
 
+    /// [`Self::for_calibration`] as a boxed [`hexo_record::Tap`], the form recorders take
+    /// (e.g. `hexo_wearer::batch::record_episodes(…, Some(&LiveOdometry::tap), …)`).
+    ///
+    /// # Errors
+    /// As [`Self::for_calibration`].
+    pub fn tap(
+        calibration: &hexo_record::Calibration,
+    ) -> Result<Option<Box<dyn hexo_record::Tap>>, hexo_record::SourceError> {
+        Ok(Self::for_calibration(calibration)?.map(|t| Box::new(t) as Box<dyn hexo_record::Tap>))
+    }
+
     fn keep_poses(&mut self, out: &mut Vec<Record>) {
         out.extend(self.out.drain(..).filter(|r| matches!(r, Record::Pose(_))));
     }

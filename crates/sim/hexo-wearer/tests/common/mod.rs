@@ -37,10 +37,7 @@ pub fn record_one(
     index: u32,
     dir: &Path,
 ) -> EpisodeSummary {
-    let mut rig = Rig::new(world, cfg).expect("rig");
-    let params = EpisodeParams::draw(cfg, &world.layout, task, seed, index);
-    let path: PathBuf = dir.join(format!("{}_{index:03}.mcap", task.name()));
-    record_episode(&mut rig, params, &path, None, &mut |_, _| {}).expect("record")
+    record_with(world, cfg, task, seed, index, dir, None)
 }
 
 /// As [`record_one`], with the LiDAR odometry run live and its poses recorded.
@@ -52,17 +49,29 @@ pub fn record_one_online_odometry(
     index: u32,
     dir: &Path,
 ) -> EpisodeSummary {
+    record_with(
+        world,
+        cfg,
+        task,
+        seed,
+        index,
+        dir,
+        Some(&hexo_dataset::convert::stages::LiveOdometry::tap),
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn record_with(
+    world: &World,
+    cfg: &WearerConfig,
+    task: TaskKind,
+    seed: u64,
+    index: u32,
+    dir: &Path,
+    live: Option<&hexo_wearer::batch::LiveTap>,
+) -> EpisodeSummary {
     let mut rig = Rig::new(world, cfg).expect("rig");
     let params = EpisodeParams::draw(cfg, &world.layout, task, seed, index);
     let path: PathBuf = dir.join(format!("{}_{index:03}.mcap", task.name()));
-    let live = |cal: &hexo_record::Calibration| -> Result<
-        Option<Box<dyn hexo_record::Tap>>,
-        hexo_record::SourceError,
-    > {
-        Ok(
-            hexo_dataset::convert::stages::LiveOdometry::for_calibration(cal)?
-                .map(|t| Box::new(t) as Box<dyn hexo_record::Tap>),
-        )
-    };
-    record_episode(&mut rig, params, &path, Some(&live), &mut |_, _| {}).expect("record")
+    record_episode(&mut rig, params, &path, live, &mut |_, _| {}).expect("record")
 }
