@@ -98,6 +98,8 @@ pub struct DatasetWriter {
     current: Option<Current>,
     added: usize,
     skipped: usize,
+    /// The metadata files match the journal (written after the last commit, in this session).
+    meta_current: bool,
 }
 
 impl DatasetWriter {
@@ -127,16 +129,18 @@ impl DatasetWriter {
             created_by: concat!("hexo-dataset ", env!("CARGO_PKG_VERSION")).to_owned(),
         };
         let journal = Journal::open(root, manifest)?;
-        let this = Self {
+        let mut this = Self {
             journal,
             format,
             layout,
             options,
             current: None,
             added: 0,
+            meta_current: false,
             skipped: 0,
         };
         this.write_metadata()?;
+        this.meta_current = true;
         Ok(this)
     }
 
@@ -420,7 +424,9 @@ impl DatasetWriter {
         self.journal.commit(record, &moves)?;
         let _ = std::fs::remove_dir_all(&cur.staging);
         self.added += 1;
+        self.meta_current = false;
         self.write_metadata()?;
+        self.meta_current = true;
         Ok(Some(index))
     }
 
@@ -453,7 +459,10 @@ impl DatasetWriter {
     /// As [`Self::write_metadata`].
     pub fn finish(mut self) -> Result<DatasetSummary, DatasetError> {
         self.abort();
-        self.write_metadata()?;
+        // Written at open and after every commit; again only if a commit's write failed.
+        if !self.meta_current {
+            self.write_metadata()?;
+        }
         let staging = self.journal.staging_root();
         if staging.exists() {
             std::fs::remove_dir_all(&staging).map_err(io(&staging))?;
