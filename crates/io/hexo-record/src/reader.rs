@@ -238,7 +238,8 @@ impl RecordingReader {
         })
     }
 
-    fn handle(&mut self, record: McapRecord<'_>) -> Result<Option<Entry>, RecordError> {
+    /// Takes in a record that is not a message (channels, metadata, the calibration).
+    fn handle(&mut self, record: McapRecord<'_>) -> Result<(), RecordError> {
         match record {
             McapRecord::Channel(c) => {
                 let decode = codec::schema_for_topic(&c.topic).is_some()
@@ -272,36 +273,9 @@ impl RecordingReader {
                         })?,
                     );
             }
-            McapRecord::Message { header, data } => {
-                let log_time = Time(i64::try_from(header.log_time).unwrap_or(i64::MAX));
-                let Some(ch) = self.channels.get(&header.channel_id) else {
-                    return Err(RecordError::Decode {
-                        path: self.path.clone(),
-                        topic: format!("<channel {}>", header.channel_id),
-                        time: log_time,
-                        offset: self.good_offset,
-                        reason: "message on a channel never declared".to_owned(),
-                    });
-                };
-                if !ch.decode {
-                    bump(&mut self.skipped, &ch.topic);
-                    return Ok(None);
-                }
-                let record =
-                    codec::decode(&ch.topic, &data, log_time).map_err(|e| RecordError::Decode {
-                        path: self.path.clone(),
-                        topic: ch.topic.clone(),
-                        time: log_time,
-                        offset: self.good_offset,
-                        reason: e.to_string(),
-                    })?;
-                bump(&mut self.counts, &ch.topic);
-                self.last = Some((header.channel_id, log_time));
-                return Ok(Some(Entry { log_time, record }));
-            }
             _ => {}
         }
-        Ok(None)
+        Ok(())
     }
 
     fn advance(&mut self) -> Option<Result<Entry, RecordError>> {
@@ -358,12 +332,20 @@ impl RecordingReader {
                     self.delivered += got as u64;
                 }
                 LinearReadEvent::Record { data, opcode } => {
-                    // Messages on declared channels (nearly every record) are decoded straight
-                    // from the reader's buffer, without an owned copy.
-                    if let Some((id, log_time, payload)) = message_parts(opcode, data)
-                        && let Some(ch) = self.channels.get(&id)
-                    {
+                    // Messages (nearly every record) are decoded straight from the reader's
+                    // buffer, without an owned copy; the other records go through `handle`.
+                    if let Some((id, log_time, payload)) = message_parts(opcode, data) {
                         self.good_offset = self.delivered + self.skipped_bytes;
+                        let Some(ch) = self.channels.get(&id) else {
+                            self.done = true;
+                            return Some(Err(RecordError::Decode {
+                                path: self.path.clone(),
+                                topic: format!("<channel {id}>"),
+                                time: log_time,
+                                offset: self.good_offset,
+                                reason: "message on a channel never declared".to_owned(),
+                            }));
+                        };
                         if !ch.decode {
                             bump(&mut self.skipped, &ch.topic);
                             continue;
@@ -394,13 +376,9 @@ impl RecordingReader {
                         Ok(r) => r,
                         Err(e) => return Some(Err(self.damage(e.to_string()))),
                     };
-                    match self.handle(record) {
-                        Ok(Some(entry)) => return Some(Ok(entry)),
-                        Ok(None) => {}
-                        Err(e) => {
-                            self.done = true;
-                            return Some(Err(e));
-                        }
+                    if let Err(e) = self.handle(record) {
+                        self.done = true;
+                        return Some(Err(e));
                     }
                 }
             }
