@@ -31,9 +31,9 @@ pub struct Hdf5Episode {
     prev_state: Option<[f32; crate::layout::STATE_DIM]>,
     fps: f32,
     n: usize,
-    /// Rows of qpos, joint_positions, qvel, action not yet written (one HDF5 write per
-    /// [`ROW_BLOCK`] frames instead of a resize and a write per frame and dataset).
-    pending: [Vec<f32>; 4],
+    /// Rows of the state (qpos and joint_positions), qvel and action not yet written (one HDF5
+    /// write per [`ROW_BLOCK`] frames instead of a resize and a write per frame and dataset).
+    pending: [Vec<f32>; 3],
     /// Frames written to the low-dimensional datasets so far.
     written: usize,
 }
@@ -169,12 +169,11 @@ impl Hdf5Episode {
                 .collect(),
             None => vec![0.0; STATE_DIM],
         };
-        for (buf, row) in self.pending.iter_mut().zip([
-            &frame.state[..],
-            &frame.state[..],
-            &qv[..],
-            &frame.action[..],
-        ]) {
+        for (buf, row) in
+            self.pending
+                .iter_mut()
+                .zip([&frame.state[..], &qv[..], &frame.action[..]])
+        {
             buf.extend_from_slice(row);
         }
         for ((ds, w, h), img) in self.images.iter().zip(images) {
@@ -224,9 +223,9 @@ impl Hdf5Episode {
         };
         for (ds, buf, dim) in [
             (&self.qpos, &self.pending[0], STATE_DIM),
-            (&self.joint_positions, &self.pending[1], STATE_DIM),
-            (&self.qvel, &self.pending[2], STATE_DIM),
-            (&self.action, &self.pending[3], ACTION_DIM),
+            (&self.joint_positions, &self.pending[0], STATE_DIM),
+            (&self.qvel, &self.pending[1], STATE_DIM),
+            (&self.action, &self.pending[2], ACTION_DIM),
         ] {
             ds.resize((to, dim)).map_err(e)?;
             let view = ArrayView2::from_shape((to - from, dim), &buf[..]).map_err(|x| {

@@ -101,7 +101,7 @@ pub fn odometry(ctx: &StageContext<'_>) -> Result<Box<dyn Stage>, DatasetError> 
                 "odometry",
                 Time::ZERO,
                 format!(
-                    "{}: --odometry recorded, but the recording has no online odometry",
+                    "{}: odometry mode `recorded`, but the recording has no online odometry",
                     ctx.path.display()
                 ),
             ));
