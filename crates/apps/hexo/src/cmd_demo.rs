@@ -12,8 +12,10 @@
 //! 3. **retarget** (`--stage retarget`): human motion (a built-in reach-and-grasp and, where
 //!    `../shared/data/mocap` is present, a CMU clip) → virtual exoskeleton → joint-space
 //!    retargeting onto the G1, with the Cartesian-IK baseline for comparison (`retarget/`).
-//! 4. **controller** (`--stage controller`): the committed RL balance controller stands, walks,
-//!    turns and squats while the arms move (`controller/play.rrd`).
+//! 4. **controller** (`--stage controller`): the committed RL balance controller gets scripted
+//!    stand / walk / turn / squat commands while the arms move (`controller/play.rrd`); the
+//!    printed tracking errors show how far it follows them (today's checkpoint balances but
+//!    stays in place).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -99,7 +101,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     }
     if matches!(args.stage, Stage::All | Stage::Controller) {
         println!(
-            "\nhexo demo — the RL balance controller: stand, walk, turn, squat with moving arms"
+            "\nhexo demo — the RL balance controller on scripted stand / walk / turn / squat commands, arms moving (an early checkpoint: it balances, it does not yet follow the commands)"
         );
         println!("{}", crate::cmd_controller::demo_segment(&args.out)?);
     }
