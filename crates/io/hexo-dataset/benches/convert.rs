@@ -159,7 +159,7 @@ fn main() {
             );
         }
     }
-    // Memory: 15 s vs 60 s recordings, with cameras (H.264 ultrafast to keep the run short).
+    // Memory: 15 s vs 60 s recordings with 640 × 480 cameras, default (AV1) conversion.
     let exe = std::env::current_exe().unwrap();
     for secs in [15.0, 60.0] {
         let rec = make(
