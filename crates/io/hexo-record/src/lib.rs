@@ -6,7 +6,8 @@
 //! **Does**: define the recording's contents ([`Record`], [`RecordingInfo`], [`Calibration`]),
 //! write them ([`RecordingWriter`], [`record`] from any [`Source`]) and read them back as a
 //! stream ([`RecordingReader`]: one chunk in memory at a time, damage reported as
-//! file + byte offset + last channel + last time, everything before it kept).
+//! file + byte offset + last channel + last time, everything before it kept; [`ReadAhead`]
+//! runs one on a thread of its own).
 //! **Does not**: interpret the data (retargeting is `hexo-retarget`, odometry `hexo-lio`,
 //! datasets `hexo-dataset`), or talk to hardware (hardware drivers implement [`Source`]).
 //!
@@ -42,6 +43,7 @@ pub mod codec;
 mod error;
 pub mod jpeg;
 pub mod msg;
+mod read_ahead;
 mod reader;
 pub mod source;
 pub mod wire;
@@ -52,6 +54,7 @@ pub use msg::{
     Calibration, Camera, CameraImage, CameraInfo, DataSource, EpisodeEvent, EpisodeEventKind,
     ExoArm, ExoFrame, JointTargets, Record, RecordingInfo, flags, topics,
 };
+pub use read_ahead::{BATCH_WEIGHT, ReadAhead, record_weight};
 pub use reader::{Entry, RecordingReader};
 pub use source::{
     ReplaySource, Source, SourceError, Tap, Tapped, TestPatternConfig, TestPatternSource, record,

@@ -57,6 +57,8 @@ pub struct RecordingReader {
     /// Bytes of the file passed over so far.
     skipped_bytes: u64,
     file_len: u64,
+    /// The file's summary section, once read (`Some(None)`: the file has none).
+    summary: Option<Option<mcap::Summary>>,
 }
 
 impl RecordingReader {
@@ -94,6 +96,7 @@ impl RecordingReader {
             skip_ranges: VecDeque::new(),
             skipped_bytes: 0,
             file_len,
+            summary: None,
         };
         match this.advance() {
             // Not even the header and the recording metadata are readable: not a recording.
@@ -147,6 +150,28 @@ impl RecordingReader {
         &self.skipped
     }
 
+    /// Messages per topic in the whole file, from its summary's statistics: `None` for a file
+    /// without a summary (one cut by a crash) or without statistics. Reads the summary the first
+    /// time.
+    pub fn summary_counts(&mut self) -> Option<BTreeMap<String, u64>> {
+        let s = self.summary()?;
+        let stats = s.stats.as_ref()?;
+        let mut counts = BTreeMap::new();
+        for (id, ch) in &s.channels {
+            let n = stats.channel_message_counts.get(id).copied().unwrap_or(0);
+            *counts.entry(ch.topic.clone()).or_default() += n;
+        }
+        Some(counts)
+    }
+
+    /// The summary section (read the first time it is asked for).
+    fn summary(&mut self) -> Option<&mcap::Summary> {
+        let (path, len) = (&self.path, self.file_len);
+        self.summary
+            .get_or_insert_with(|| read_summary(path, len))
+            .as_ref()
+    }
+
     /// Stops decoding messages on `topic` (they are counted in [`Self::skipped`]): a reader
     /// that needs no LiDAR scans saves decoding ~20 k points per scan. When the file is complete
     /// (it has its summary), chunks that hold nothing but skipped topics are not even read (hexo
@@ -185,16 +210,18 @@ impl RecordingReader {
         if self.skip.is_empty() {
             return;
         }
-        let Some(summary) = read_summary(&self.path, self.file_len) else {
+        let (from, file_len) = (self.delivered + self.skipped_bytes, self.file_len);
+        let skip = std::mem::take(&mut self.skip);
+        let Some(summary) = self.summary() else {
+            self.skip = skip;
             return;
         };
         let skipped: Vec<u16> = summary
             .channels
             .iter()
-            .filter(|(_, c)| self.skip.iter().any(|t| *t == c.topic))
+            .filter(|(_, c)| skip.iter().any(|t| *t == c.topic))
             .map(|(id, _)| *id)
             .collect();
-        let from = self.delivered + self.skipped_bytes;
         let mut ranges: Vec<(u64, u64)> = summary
             .chunk_indexes
             .iter()
@@ -210,8 +237,9 @@ impl RecordingReader {
                 let start = ci.chunk_start_offset;
                 (start, start + ci.chunk_length + ci.message_index_length)
             })
-            .filter(|&(_, end)| end <= self.file_len)
+            .filter(|&(_, end)| end <= file_len)
             .collect();
+        self.skip = skip;
         ranges.sort_unstable();
         self.skip_ranges = ranges.into();
     }
@@ -494,7 +522,8 @@ fn read_some(
 /// The summary section of a complete MCAP file (`None` without one, e.g. a file cut by a crash).
 fn read_summary(path: &Path, file_len: u64) -> Option<mcap::Summary> {
     use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
-    let mut file = File::open(path).ok()?;
+    // Buffered: the summary reader asks for one record header or body at a time.
+    let mut file = std::io::BufReader::with_capacity(1 << 16, File::open(path).ok()?);
     let mut reader =
         SummaryReader::new_with_options(SummaryReaderOptions::default().with_file_size(file_len));
     while let Some(event) = reader.next_event() {

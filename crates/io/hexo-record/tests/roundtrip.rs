@@ -344,3 +344,98 @@ fn skipping_on_a_truncated_file_reads_up_to_the_same_damage() {
     assert!(some == without_lidar(&all));
     assert_eq!(d_all.offset, d_some.offset);
 }
+
+/// Entries and the final error of a reader, as comparable values.
+fn drain(
+    it: impl Iterator<Item = Result<hexo_record::Entry, RecordError>>,
+) -> (Vec<hexo_record::Entry>, Option<String>) {
+    let mut got = Vec::new();
+    let mut end = None;
+    for e in it {
+        match e {
+            Ok(e) => {
+                assert!(end.is_none(), "an entry after the error");
+                got.push(e);
+            }
+            Err(e) => end = Some(e.to_string()),
+        }
+    }
+    (got, end)
+}
+
+#[test]
+fn read_ahead_yields_what_the_reader_yields_up_to_the_same_damage() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = WriterOptions {
+        chunk_size: 16 << 10,
+        flush_interval_s: 0.2,
+        ..Default::default()
+    };
+    let (path, expected) = write_file(dir.path(), &opts);
+    let bytes = std::fs::read(&path).unwrap();
+    let cut_path = dir.path().join("cut.mcap");
+    std::fs::write(&cut_path, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    for (file, skip) in [
+        (&path, false),
+        (&path, true),
+        (&cut_path, false),
+        (&cut_path, true),
+    ] {
+        let open = || {
+            let mut r = RecordingReader::open(file).unwrap();
+            if skip {
+                r.skip_topics(&["/livox/lidar", "/livox/imu"]);
+            }
+            r
+        };
+        let direct = drain(open());
+        let mut ahead = hexo_record::ReadAhead::new(open()).unwrap();
+        let threaded = drain(ahead.by_ref());
+        assert!(direct == threaded, "{} (skip {skip})", file.display());
+        assert_eq!(file == &cut_path, threaded.1.is_some());
+        if file == &path && !skip {
+            assert_eq!(threaded.0.len(), expected.len());
+        }
+        assert!(ahead.position() > 0 && ahead.position() <= bytes.len() as u64);
+    }
+    // A consumer that stops early: dropping the reader ends its thread (the test would hang
+    // otherwise).
+    let mut ahead = hexo_record::ReadAhead::new(RecordingReader::open(&path).unwrap()).unwrap();
+    assert!(ahead.next().is_some());
+    drop(ahead);
+}
+
+#[test]
+fn summary_counts_match_a_full_read_and_are_absent_without_a_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let (path, _) = write_file(dir.path(), &WriterOptions::default());
+    let mut reader = RecordingReader::open(&path).unwrap();
+    let summary = reader
+        .summary_counts()
+        .expect("a complete file has a summary");
+    for e in reader.by_ref() {
+        e.unwrap();
+    }
+    let read: std::collections::BTreeMap<String, u64> = reader
+        .counts()
+        .iter()
+        .map(|(k, v)| (k.clone(), *v))
+        .filter(|(_, v)| *v > 0)
+        .collect();
+    assert_eq!(
+        summary
+            .into_iter()
+            .filter(|(_, v)| *v > 0)
+            .collect::<std::collections::BTreeMap<_, _>>(),
+        read
+    );
+    let bytes = std::fs::read(&path).unwrap();
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() - 100]).unwrap();
+    assert!(
+        RecordingReader::open(&cut)
+            .unwrap()
+            .summary_counts()
+            .is_none()
+    );
+}
