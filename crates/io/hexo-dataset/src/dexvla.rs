@@ -15,7 +15,7 @@
 //! ```
 
 use crate::error::DatasetError;
-use crate::journal::{Journal, write_file_atomic};
+use crate::journal::{Journal, write_file_derived};
 use crate::layout::Layout;
 
 /// An HDF5 episode being written.
@@ -259,11 +259,12 @@ impl Hdf5Episode {
 }
 
 /// Writes `dexvla_task_config.json` (a `TASK_CONFIGS` entry: folders, sample weights in
-/// proportion to their frames, camera names, longest episode) from the journal.
+/// proportion to their frames, camera names, longest episode) from the journal (not synced: see
+/// [`write_file_derived`]); returns its path.
 ///
 /// # Errors
 /// I/O or JSON errors.
-pub fn write_meta(journal: &Journal, layout: &Layout) -> Result<(), DatasetError> {
+pub fn write_meta(journal: &Journal, layout: &Layout) -> Result<std::path::PathBuf, DatasetError> {
     let root = journal.root();
     let eps = journal.episodes();
     let mut dirs = Vec::new();
@@ -292,5 +293,5 @@ pub fn write_meta(journal: &Journal, layout: &Layout) -> Result<(), DatasetError
         path: path.clone(),
         source,
     })?;
-    write_file_atomic(&path, &bytes)
+    write_file_derived(&path, &bytes)
 }

@@ -9,7 +9,10 @@
 //! Committing episode *n*: its files are complete in the staging folder → renamed to their final
 //! places → `episodes/n.json` is written to a temporary name, synced and renamed (the commit
 //! point) → the format's own metadata (info.json, episodes, tasks, stats) is rewritten, each file
-//! through a temporary name, from the journal alone. A writer killed at any point leaves either a
+//! through a temporary name and a rename, from the journal alone. The journal and the episode
+//! files are synced before their renames; the metadata files, derived from the journal, are
+//! synced once when the writer finishes (after a power loss in between, the next open writes
+//! them again). A writer killed at any point leaves either a
 //! committed episode or files of an uncommitted one, which the next open deletes; metadata is
 //! always regenerated from the journal, so it never disagrees with the committed episodes.
 //! Episodes are identified by a key (recording file name, size and episode number), so a rerun
@@ -107,6 +110,12 @@ pub struct Journal {
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
+    replace(path, bytes, true)
+}
+
+/// Writes `bytes` to a temporary file beside `path` (synced first when `sync`), then renames it
+/// over `path`: readers see the old file or the new one, never a part.
+fn replace(path: &Path, bytes: &[u8], sync: bool) -> Result<(), DatasetError> {
     let parent = path.parent().unwrap_or(Path::new("."));
     fs::create_dir_all(parent).map_err(io(parent))?;
     let tmp = parent.join(format!(
@@ -116,18 +125,78 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
     {
         let mut f = fs::File::create(&tmp).map_err(io(&tmp))?;
         f.write_all(bytes).map_err(io(&tmp))?;
-        f.sync_all().map_err(io(&tmp))?;
+        if sync {
+            f.sync_all().map_err(io(&tmp))?;
+        }
     }
     fs::rename(&tmp, path).map_err(io(path))?;
     Ok(())
 }
 
-/// Writes `bytes` to `path` through a temporary file and a rename.
+/// Writes `bytes` to `path` through a temporary file, synced, and a rename: durable once it
+/// returns.
 ///
 /// # Errors
 /// [`DatasetError::Io`].
 pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
     write_atomic(path, bytes)
+}
+
+/// Writes a file derived from the journal (the format's metadata) through a temporary file and
+/// a rename, without syncing it: a killed process leaves the old file or the new one, and after
+/// a power loss the next writer to open the dataset writes it again from the journal (which is
+/// synced). [`sync_files`] makes such files durable (the writer does it when it finishes).
+/// Returns `path`.
+///
+/// # Errors
+/// [`DatasetError::Io`].
+pub fn write_file_derived(path: &Path, bytes: &[u8]) -> Result<PathBuf, DatasetError> {
+    replace(path, bytes, false)?;
+    Ok(path.to_owned())
+}
+
+/// Syncs files and the folders that hold them (so their renames are durable too). The syncs
+/// run concurrently: the file system then commits them together (one journal commit on ext4
+/// instead of one per file, ~0.5 ms each on this machine's disk).
+///
+/// # Errors
+/// [`DatasetError::Io`] (the first failure).
+pub fn sync_files(paths: &[PathBuf]) -> Result<(), DatasetError> {
+    let mut dirs: Vec<&Path> = Vec::new();
+    for p in paths {
+        if let Some(d) = p.parent()
+            && !dirs.contains(&d)
+        {
+            dirs.push(d);
+        }
+    }
+    std::thread::scope(|scope| {
+        let files = paths.iter().map(|p| {
+            scope.spawn(move || fs::File::open(p).and_then(|f| f.sync_all()).map_err(io(p)))
+        });
+        // Syncing a folder is how POSIX makes a rename durable; a file system that refuses to
+        // open folders for it loses nothing the file syncs did not already promise.
+        let folders = dirs.iter().map(|&d| {
+            scope.spawn(move || match fs::File::open(d) {
+                Ok(f) => f.sync_all().map_err(io(d)),
+                Err(_) => Ok(()),
+            })
+        });
+        let handles: Vec<_> = files.chain(folders).collect();
+        let mut result = Ok(());
+        for h in handles {
+            let r = h.join().unwrap_or_else(|_| {
+                Err(DatasetError::Io {
+                    path: PathBuf::from("<sync thread>"),
+                    source: std::io::Error::other("a sync thread panicked"),
+                })
+            });
+            if result.is_ok() {
+                result = r;
+            }
+        }
+        result
+    })
 }
 
 impl Journal {

@@ -6,6 +6,7 @@
 //! atomically). LeRobot's reader addresses files through the episode table, so this is a valid
 //! v3.0 dataset; `lerobot`'s own tools merge files if fewer, larger ones are wanted.
 
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use arrow::array::{
@@ -16,9 +17,9 @@ use arrow::datatypes::{DataType, Field, Schema};
 use serde_json::{Value, json};
 
 use crate::error::DatasetError;
-use crate::journal::{EpisodeRecord, Format, Journal, write_file_atomic};
+use crate::journal::{EpisodeRecord, Format, Journal, write_file_derived};
 use crate::layout::{ACTION_DIM, Layout, STATE_DIM, action_names, state_names};
-use crate::parquet_io::{FLAGS_KEY, write_batch};
+use crate::parquet_io::{FLAGS_KEY, write_small_batch};
 use crate::stats::{FeatureStats, QUANTILE_KEYS, StatShape};
 use crate::video::VideoOptions;
 
@@ -189,7 +190,8 @@ fn json_bytes(path: &std::path::Path, v: &Value, pretty: bool) -> Result<Vec<u8>
     })
 }
 
-/// Writes every metadata file of the format.
+/// Writes every metadata file of the format (derived from the journal, not synced: see
+/// [`write_file_derived`]) and returns their paths.
 ///
 /// # Errors
 /// I/O, JSON or Parquet errors.
@@ -198,14 +200,14 @@ pub fn write_meta(
     journal: &Journal,
     layout: &Layout,
     video: &VideoOptions,
-) -> Result<(), DatasetError> {
+) -> Result<Vec<PathBuf>, DatasetError> {
     let root = journal.root();
     let eps = journal.episodes();
     let info_path = root.join("meta/info.json");
-    write_file_atomic(
+    let mut written = vec![write_file_derived(
         &info_path,
         &json_bytes(&info_path, &info_json(format, journal, layout, video), true)?,
-    )?;
+    )?];
     match format {
         Format::LeRobotV21 => {
             let mut episodes = String::new();
@@ -238,34 +240,41 @@ pub fn write_meta(
                 );
                 tasks.push('\n');
             }
-            write_file_atomic(&root.join("meta/episodes.jsonl"), episodes.as_bytes())?;
-            write_file_atomic(&root.join("meta/episodes_stats.jsonl"), ep_stats.as_bytes())?;
-            write_file_atomic(&root.join("meta/tasks.jsonl"), tasks.as_bytes())?;
             let sp = root.join("meta/stats.json");
-            write_file_atomic(&sp, &json_bytes(&sp, &global_stats(eps, false), true)?)?;
+            written.extend([
+                write_file_derived(&root.join("meta/episodes.jsonl"), episodes.as_bytes())?,
+                write_file_derived(&root.join("meta/episodes_stats.jsonl"), ep_stats.as_bytes())?,
+                write_file_derived(&root.join("meta/tasks.jsonl"), tasks.as_bytes())?,
+                write_file_derived(&sp, &json_bytes(&sp, &global_stats(eps, false), true)?)?,
+            ]);
         }
         _ => {
             let sp = root.join("meta/stats.json");
-            write_file_atomic(&sp, &json_bytes(&sp, &global_stats(eps, true), true)?)?;
-            write_tasks_parquet(journal)?;
-            write_episodes_parquet(journal, layout)?;
+            written.extend([
+                write_file_derived(&sp, &json_bytes(&sp, &global_stats(eps, true), true)?)?,
+                write_tasks_parquet(journal)?,
+                write_episodes_parquet(journal, layout)?,
+            ]);
         }
     }
-    Ok(())
+    Ok(written)
 }
 
+/// Writes a Parquet file through a temporary name and a rename (not synced, like
+/// [`write_file_derived`]); returns `path`.
 fn write_staged_then_rename(
     path: &std::path::Path,
     batch: &RecordBatch,
-) -> Result<(), DatasetError> {
+) -> Result<PathBuf, DatasetError> {
     let parent = path.parent().unwrap_or(std::path::Path::new("."));
     std::fs::create_dir_all(parent).map_err(crate::error::io(parent))?;
     let tmp = parent.join(format!(
         ".{}.tmp",
         path.file_name().and_then(|n| n.to_str()).unwrap_or("file")
     ));
-    write_batch(&tmp, batch)?;
-    std::fs::rename(&tmp, path).map_err(crate::error::io(path))
+    write_small_batch(&tmp, batch)?;
+    std::fs::rename(&tmp, path).map_err(crate::error::io(path))?;
+    Ok(path.to_owned())
 }
 
 /// pandas metadata that makes `pd.read_parquet` restore the (unnamed) task index, as pyarrow
@@ -285,7 +294,7 @@ fn pandas_tasks_metadata() -> String {
     .to_string()
 }
 
-fn write_tasks_parquet(journal: &Journal) -> Result<(), DatasetError> {
+fn write_tasks_parquet(journal: &Journal) -> Result<PathBuf, DatasetError> {
     let path = journal.root().join("meta/tasks.parquet");
     let tasks = journal.tasks();
     let mut meta = std::collections::HashMap::new();
@@ -442,7 +451,7 @@ fn stat_column(
     }
 }
 
-fn write_episodes_parquet(journal: &Journal, layout: &Layout) -> Result<(), DatasetError> {
+fn write_episodes_parquet(journal: &Journal, layout: &Layout) -> Result<PathBuf, DatasetError> {
     let path = journal
         .root()
         .join("meta/episodes/chunk-000/file-000.parquet");

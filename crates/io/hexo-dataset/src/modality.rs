@@ -6,7 +6,7 @@
 use serde_json::{Value, json};
 
 use crate::error::DatasetError;
-use crate::journal::write_file_atomic;
+use crate::journal::write_file_derived;
 use crate::layout::Layout;
 use hexo_record::Camera;
 
@@ -41,17 +41,20 @@ pub fn modality_json(layout: &Layout) -> Value {
     })
 }
 
-/// Writes `meta/modality.json`.
+/// Writes `meta/modality.json` (not synced: see [`write_file_derived`]); returns `path`.
 ///
 /// # Errors
 /// I/O or JSON errors.
-pub fn write_modality(path: &std::path::Path, layout: &Layout) -> Result<(), DatasetError> {
+pub fn write_modality(
+    path: &std::path::Path,
+    layout: &Layout,
+) -> Result<std::path::PathBuf, DatasetError> {
     let bytes =
         serde_json::to_vec_pretty(&modality_json(layout)).map_err(|source| DatasetError::Json {
             path: path.to_owned(),
             source,
         })?;
-    write_file_atomic(path, &bytes)
+    write_file_derived(path, &bytes)
 }
 
 #[cfg(test)]

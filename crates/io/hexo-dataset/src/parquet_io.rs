@@ -8,7 +8,7 @@ use arrow::array::{ArrayRef, FixedSizeListArray, Float32Array, Int64Array, Recor
 use arrow::datatypes::{DataType, Field, Schema};
 use parquet::arrow::ArrowWriter;
 use parquet::basic::Compression;
-use parquet::file::properties::WriterProperties;
+use parquet::file::properties::{EnabledStatistics, WriterProperties};
 
 use crate::error::DatasetError;
 use crate::layout::{ACTION_DIM, STATE_DIM};
@@ -121,12 +121,34 @@ pub fn write_episode_table(path: &Path, t: &EpisodeTable<'_>) -> Result<(), Data
 /// # Errors
 /// [`DatasetError::Parquet`] / [`DatasetError::Io`].
 pub fn write_batch(path: &Path, batch: &RecordBatch) -> Result<(), DatasetError> {
-    let err = pq_err(path);
-    let file = File::create(path).map_err(crate::error::io(path))?;
     let props = WriterProperties::builder()
         .set_compression(Compression::SNAPPY)
         .set_dictionary_enabled(false)
         .build();
+    write_with(path, batch, props)
+}
+
+/// Writes a small metadata table (a few rows, many columns: the episodes and tasks tables)
+/// without compression or column statistics, which cost more than they save there.
+///
+/// # Errors
+/// [`DatasetError::Parquet`] / [`DatasetError::Io`].
+pub fn write_small_batch(path: &Path, batch: &RecordBatch) -> Result<(), DatasetError> {
+    let props = WriterProperties::builder()
+        .set_compression(Compression::UNCOMPRESSED)
+        .set_dictionary_enabled(false)
+        .set_statistics_enabled(EnabledStatistics::None)
+        .build();
+    write_with(path, batch, props)
+}
+
+fn write_with(
+    path: &Path,
+    batch: &RecordBatch,
+    props: WriterProperties,
+) -> Result<(), DatasetError> {
+    let err = pq_err(path);
+    let file = File::create(path).map_err(crate::error::io(path))?;
     let mut w =
         ArrowWriter::try_new(file, batch.schema(), Some(props)).map_err(|e| err(e.to_string()))?;
     w.write(batch).map_err(|e| err(e.to_string()))?;

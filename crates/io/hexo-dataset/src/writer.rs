@@ -100,6 +100,8 @@ pub struct DatasetWriter {
     skipped: usize,
     /// The metadata files match the journal (written after the last commit, in this session).
     meta_current: bool,
+    /// Metadata files written and not yet synced (synced at [`Self::finish`]).
+    unsynced: Vec<PathBuf>,
 }
 
 impl DatasetWriter {
@@ -138,9 +140,13 @@ impl DatasetWriter {
             added: 0,
             meta_current: false,
             skipped: 0,
+            unsynced: Vec::new(),
         };
-        this.write_metadata()?;
-        this.meta_current = true;
+        // A new dataset gets its metadata with its first episode (or at finish, if none).
+        if !this.journal.episodes().is_empty() {
+            this.write_metadata()?;
+            this.meta_current = true;
+        }
         Ok(this)
     }
 
@@ -430,25 +436,32 @@ impl DatasetWriter {
         Ok(Some(index))
     }
 
-    /// Rewrites the format's metadata files from the journal (atomic per file).
+    /// Rewrites the format's metadata files from the journal (atomic per file; synced by
+    /// [`Self::finish`], see [`crate::journal`]).
     ///
     /// # Errors
     /// JSON / Parquet / I/O errors.
-    pub fn write_metadata(&self) -> Result<(), DatasetError> {
-        match self.format {
+    pub fn write_metadata(&mut self) -> Result<(), DatasetError> {
+        let written = match self.format {
             Format::LeRobotV3 | Format::LeRobotV21 => {
-                crate::lerobot::write_meta(
+                let mut w = crate::lerobot::write_meta(
                     self.format,
                     &self.journal,
                     &self.layout,
                     &self.options.video,
                 )?;
-                crate::modality::write_modality(
+                w.push(crate::modality::write_modality(
                     &self.journal.root().join("meta/modality.json"),
                     &self.layout,
-                )?;
+                )?);
+                w
             }
-            Format::DexVlaHdf5 => crate::dexvla::write_meta(&self.journal, &self.layout)?,
+            Format::DexVlaHdf5 => vec![crate::dexvla::write_meta(&self.journal, &self.layout)?],
+        };
+        for p in written {
+            if !self.unsynced.contains(&p) {
+                self.unsynced.push(p);
+            }
         }
         Ok(())
     }
@@ -463,6 +476,8 @@ impl DatasetWriter {
         if !self.meta_current {
             self.write_metadata()?;
         }
+        crate::journal::sync_files(&self.unsynced)?;
+        self.unsynced.clear();
         let staging = self.journal.staging_root();
         if staging.exists() {
             std::fs::remove_dir_all(&staging).map_err(io(&staging))?;
