@@ -34,19 +34,20 @@ use std::sync::Arc;
 use hexo_core::msg::BaseCommand;
 use hexo_core::{Duration, Time};
 use hexo_record::{
-    Calibration, Camera, Damage, EpisodeEventKind, Record, RecordError, RecordingInfo,
+    Calibration, Camera, Damage, EpisodeEventKind, ReadAhead, Record, RecordError, RecordingInfo,
     RecordingReader,
 };
 
-use crate::error::DatasetError;
+use crate::error::{DatasetError, io};
 use crate::journal::Format;
 use crate::layout::{
     ACTION_DIM, ACTION_JOINTS, CameraLayout, Frame, Layout, STATE_DIM, action_joint_indices,
 };
 use crate::writer::{DatasetWriter, EpisodeMeta, WriterOptions};
 
-/// One pipeline stage over time-ordered records.
-pub trait Stage {
+/// One pipeline stage over time-ordered records. Stages are `Send`: conversion runs the first
+/// ones (calibrate, retarget) on a thread of their own.
+pub trait Stage: Send {
     /// Name for messages.
     fn name(&self) -> &'static str;
     /// Consumes one record and pushes what goes downstream (usually the record itself, plus
@@ -404,7 +405,40 @@ pub fn episode_key(path: &Path, file_len: u64, episode: u32) -> String {
 /// Recording errors.
 pub fn probe_layout(path: &Path, options: &ConvertOptions) -> Result<Layout, DatasetError> {
     let mut reader = RecordingReader::open(path)?;
-    reader.skip_topics(&SKIPPABLE_TOPICS);
+    // A complete recording's summary says which cameras it has: only their chunks are read, up
+    // to the first image of each. A recording without one (cut by a crash) is read for 3 s.
+    let camera_topics = Camera::ALL.map(hexo_record::topics::camera);
+    let mut present: Option<Vec<Camera>> = None;
+    let mut limit_s = 3.0;
+    if let Some(counts) = reader.summary_counts() {
+        let cameras: Vec<Camera> = Camera::ALL
+            .into_iter()
+            .filter(|&c| {
+                counts
+                    .get(hexo_record::topics::camera(c))
+                    .is_some_and(|&n| n > 0)
+            })
+            .collect();
+        if cameras.is_empty() {
+            return Ok(Layout {
+                fps: options.fps,
+                robot_type: options.robot_type.clone(),
+                cameras: Vec::new(),
+            });
+        }
+        let others: Vec<&str> = counts
+            .keys()
+            .map(String::as_str)
+            .filter(|t| !camera_topics.contains(t))
+            .chain(SKIPPABLE_TOPICS)
+            .collect();
+        reader.skip_topics(&others);
+        present = Some(cameras);
+        limit_s = f64::INFINITY;
+    } else {
+        reader.skip_topics(&SKIPPABLE_TOPICS);
+    }
+    let wanted = |c: Camera| present.as_ref().is_none_or(|p| p.contains(&c));
     let mut sizes: [Option<(u32, u32)>; 3] = [None; 3];
     let mut first: Option<Time> = None;
     while let Some(e) = reader.next() {
@@ -420,7 +454,10 @@ pub fn probe_layout(path: &Path, options: &ConvertOptions) -> Result<Layout, Dat
             let rgb = hexo_record::jpeg::decode_jpeg(&img.data)?;
             sizes[img.camera.index()] = Some((rgb.width, rgb.height));
         }
-        if sizes.iter().all(Option::is_some) || (e.log_time - t0).as_secs_f64() > 3.0 {
+        let all = Camera::ALL
+            .into_iter()
+            .all(|c| !wanted(c) || sizes[c.index()].is_some());
+        if all || (e.log_time - t0).as_secs_f64() > limit_s {
             break;
         }
     }
@@ -537,52 +574,198 @@ fn convert_one(
         .collect();
     reader.skip_topics(&unread);
     let mut asm = Assembler::new(path, reader.file_len(), &info, writer.layout(), options);
-    let mut bufs: Vec<Vec<Record>> = vec![Vec::new(); chain.len() + 1];
     let mut first: Option<Time> = None;
     let mut last = Time::ZERO;
-    let mut count = 0u64;
-    while let Some(entry) = reader.next() {
-        match entry {
-            Ok(e) => {
-                let t = e.log_time;
-                first.get_or_insert(t);
-                last = last.max(t);
-                asm.watermark = asm.watermark.max(t);
-                push_through(
-                    e.record,
-                    &mut chain,
-                    &mut bufs,
-                    &mut asm,
-                    writer,
-                    progress,
-                    &mut report,
-                )?;
-                count += 1;
-            }
-            Err(RecordError::Damaged(d)) => {
-                let msg = d.to_string();
-                progress.warn(&msg);
-                report.damage = Some(msg);
-                asm.damage = Some(d);
-                break;
-            }
-            Err(e) => {
-                let msg = e.to_string();
-                progress.warn(&msg);
-                report.damage = Some(msg);
-                break;
+    // Three threads: the reader (decompressing and decoding), the front stages (calibrate and
+    // retarget, the costly per-frame work) and this one (the later stages, the assembler and
+    // the writer). Records cross in batches; at most a few batches wait between two threads.
+    let later_from = FRONT_STAGES.min(chain.len());
+    let mut later = chain.split_off(later_from);
+    let front = chain;
+    let reader = ReadAhead::new(reader)?;
+    std::thread::scope(|scope| -> Result<(), DatasetError> {
+        let (tx, rx) = std::sync::mpsc::sync_channel(QUEUED_BATCHES);
+        let worker = std::thread::Builder::new()
+            .name("hexo-front-stages".to_owned())
+            .spawn_scoped(scope, move || run_front(reader, front, &tx))
+            .map_err(io(path))?;
+        let mut bufs: Vec<Vec<Record>> = vec![Vec::new(); later.len() + 1];
+        for msg in rx {
+            match msg {
+                FrontMsg::Batch {
+                    records,
+                    marks,
+                    position,
+                } => {
+                    let mut records = records.into_iter();
+                    for (t, n) in marks {
+                        first.get_or_insert(t);
+                        last = last.max(t);
+                        asm.watermark = asm.watermark.max(t);
+                        for r in records.by_ref().take(n) {
+                            push_through(
+                                r,
+                                &mut later,
+                                &mut bufs,
+                                &mut asm,
+                                writer,
+                                progress,
+                                &mut report,
+                            )?;
+                        }
+                    }
+                    progress.position(position);
+                }
+                FrontMsg::Stopped(RecordError::Damaged(d)) => {
+                    let msg = d.to_string();
+                    progress.warn(&msg);
+                    report.damage = Some(msg);
+                    asm.damage = Some(d);
+                }
+                FrontMsg::Stopped(e) => {
+                    let msg = e.to_string();
+                    progress.warn(&msg);
+                    report.damage = Some(msg);
+                }
+                FrontMsg::Flushed(records) => {
+                    for r in records {
+                        push_through(
+                            r,
+                            &mut later,
+                            &mut bufs,
+                            &mut asm,
+                            writer,
+                            progress,
+                            &mut report,
+                        )?;
+                    }
+                }
+                FrontMsg::Failed(e) => return Err(e),
             }
         }
-        if count % 256 == 0 {
-            progress.position(reader.position());
+        if worker.join().is_err() {
+            return Err(DatasetError::Stage {
+                stage: "front stages",
+                time: last,
+                reason: format!("{}: the thread panicked", path.display()),
+            });
+        }
+        // Flush the later stages in order, then the assembler.
+        for r in flush(&mut later)? {
+            asm.push(r, writer, &mut *progress, &mut report)?;
+        }
+        Ok(())
+    })?;
+    asm.finish(writer, progress, &mut report)?;
+    report.seconds = first.map_or(0.0, |f| (last - f).as_secs_f64());
+    Ok(report)
+}
+
+/// How many of the pipeline's stages run on the front thread (calibrate, retarget).
+const FRONT_STAGES: usize = 2;
+
+/// Batches waiting between two threads at most.
+const QUEUED_BATCHES: usize = 4;
+
+/// What the front-stages thread sends on.
+enum FrontMsg {
+    /// Records out of the front stages; `marks` holds, per input entry in order, its log time
+    /// and how many of `records` came out of it.
+    Batch {
+        records: Vec<Record>,
+        marks: Vec<(Time, usize)>,
+        /// The reader's file position after the batch.
+        position: u64,
+    },
+    /// Reading stopped at this error (damage); what was read before it has been sent.
+    Stopped(RecordError),
+    /// What the front stages held at the end, in order (sent last).
+    Flushed(Vec<Record>),
+    /// A stage failed: the conversion of this recording stops.
+    Failed(DatasetError),
+}
+
+/// The front-stages thread: reads entries, runs them through `front` and sends the results on
+/// in batches.
+fn run_front(
+    mut reader: ReadAhead,
+    mut front: Vec<Box<dyn Stage>>,
+    tx: &std::sync::mpsc::SyncSender<FrontMsg>,
+) {
+    let mut bufs: Vec<Vec<Record>> = vec![Vec::new(); front.len() + 1];
+    let mut records = Vec::new();
+    let mut marks = Vec::new();
+    let mut weight = 0;
+    let mut stopped = None;
+    while let Some(entry) = reader.next() {
+        let e = match entry {
+            Ok(e) => e,
+            Err(e) => {
+                stopped = Some(e);
+                break;
+            }
+        };
+        weight += hexo_record::record_weight(&e.record);
+        bufs[0].clear();
+        bufs[0].push(e.record);
+        if let Err(err) = run_chain(&mut front, &mut bufs) {
+            let _ = tx.send(FrontMsg::Failed(err));
+            return;
+        }
+        let out = &mut bufs[front.len()];
+        marks.push((e.log_time, out.len()));
+        records.append(out);
+        if weight >= hexo_record::BATCH_WEIGHT {
+            weight = 0;
+            let batch = FrontMsg::Batch {
+                records: std::mem::take(&mut records),
+                marks: std::mem::take(&mut marks),
+                position: reader.position(),
+            };
+            if tx.send(batch).is_err() {
+                return; // the consumer stopped
+            }
         }
     }
-    progress.position(reader.position());
-    // Flush the stages in order, then the assembler.
+    let batch = FrontMsg::Batch {
+        records,
+        marks,
+        position: reader.position(),
+    };
+    if tx.send(batch).is_err() {
+        return;
+    }
+    if let Some(e) = stopped
+        && tx.send(FrontMsg::Stopped(e)).is_err()
+    {
+        return;
+    }
+    let _ = tx.send(match flush(&mut front) {
+        Ok(records) => FrontMsg::Flushed(records),
+        Err(e) => FrontMsg::Failed(e),
+    });
+}
+
+/// Runs the records in `bufs[0]` through `chain`; the output is in `bufs[chain.len()]`.
+fn run_chain(chain: &mut [Box<dyn Stage>], bufs: &mut [Vec<Record>]) -> Result<(), DatasetError> {
+    for (i, stage) in chain.iter_mut().enumerate() {
+        let (head, tail) = bufs.split_at_mut(i + 1);
+        let (inp, out) = (&mut head[i], &mut tail[0]);
+        out.clear();
+        for r in inp.drain(..) {
+            stage.process(r, out)?;
+        }
+    }
+    Ok(())
+}
+
+/// Ends `chain`: each stage's [`Stage::finish`] output, in stage order, run through the stages
+/// after it.
+fn flush(chain: &mut [Box<dyn Stage>]) -> Result<Vec<Record>, DatasetError> {
+    let mut all = Vec::new();
     for i in 0..chain.len() {
-        let mut out = Vec::new();
-        chain[i].finish(&mut out)?;
-        let mut pending = out;
+        let mut pending = Vec::new();
+        chain[i].finish(&mut pending)?;
         for stage in chain.iter_mut().skip(i + 1) {
             let mut next = Vec::new();
             for r in pending.drain(..) {
@@ -590,13 +773,9 @@ fn convert_one(
             }
             pending = next;
         }
-        for r in pending {
-            asm.push(r, writer, &mut *progress, &mut report)?;
-        }
+        all.append(&mut pending);
     }
-    asm.finish(writer, progress, &mut report)?;
-    report.seconds = first.map_or(0.0, |f| (last - f).as_secs_f64());
-    Ok(report)
+    Ok(all)
 }
 
 /// Runs one record through the stage chain into the assembler.
@@ -611,14 +790,7 @@ fn push_through(
 ) -> Result<(), DatasetError> {
     bufs[0].clear();
     bufs[0].push(record);
-    for (i, stage) in chain.iter_mut().enumerate() {
-        let (head, tail) = bufs.split_at_mut(i + 1);
-        let (inp, out) = (&mut head[i], &mut tail[0]);
-        out.clear();
-        for r in inp.drain(..) {
-            stage.process(r, out)?;
-        }
-    }
+    run_chain(chain, bufs)?;
     let n = chain.len();
     for r in bufs[n].drain(..) {
         asm.push(r, writer, progress, report)?;

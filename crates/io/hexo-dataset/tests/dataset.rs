@@ -538,3 +538,115 @@ fn odometry_mode_picks_recorded_poses_or_refuses() {
     // Without a LiDAR calibration there is nothing to run the odometry on.
     assert!(!stage(None, OdometryMode::Rerun).unwrap());
 }
+
+#[test]
+fn probing_with_and_without_a_summary_finds_the_same_cameras() {
+    let dir = tempfile::tempdir().unwrap();
+    let with = common::make_recording(dir.path(), "cams.mcap", common::cfg(2, 0.6, 9));
+    let mut c = common::cfg(2, 0.6, 9);
+    c.cameras = false;
+    let without = common::make_recording(dir.path(), "nocams.mcap", c);
+    let opts = ConvertOptions::default();
+    let probe = |p: &Path| hexo_dataset::convert::probe_layout(p, &opts).unwrap();
+    let full = probe(&with);
+    assert_eq!(full.cameras.len(), 3);
+    assert!(
+        full.cameras
+            .iter()
+            .all(|c| (c.width, c.height) == (common::W, common::H))
+    );
+    assert!(probe(&without).cameras.is_empty());
+    // A file cut by a crash has no summary: it is read for its first seconds instead.
+    for (src, name) in [(&with, "cams_cut.mcap"), (&without, "nocams_cut.mcap")] {
+        let bytes = std::fs::read(src).unwrap();
+        let cut = dir.path().join(name);
+        std::fs::write(&cut, &bytes[..bytes.len() * 8 / 10]).unwrap();
+        assert_eq!(probe(&cut), probe(src), "{name}");
+    }
+}
+
+/// A stage that fails at its `n`-th exoskeleton frame.
+struct FailAt(usize);
+
+impl hexo_dataset::convert::Stage for FailAt {
+    fn name(&self) -> &'static str {
+        "fail-at"
+    }
+    fn process(
+        &mut self,
+        record: Record,
+        out: &mut Vec<Record>,
+    ) -> Result<(), hexo_dataset::DatasetError> {
+        if matches!(record, Record::Exo(_) | Record::RobotState(_)) {
+            if self.0 == 0 {
+                return Err(hexo_dataset::DatasetError::Stage {
+                    stage: "fail-at",
+                    time: record.stamp(),
+                    reason: "planned failure".to_owned(),
+                });
+            }
+            self.0 -= 1;
+        }
+        out.push(record);
+        Ok(())
+    }
+}
+
+#[test]
+fn a_failing_stage_on_either_thread_stops_the_conversion_with_its_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut c = common::cfg(3, 0.6, 4);
+    c.cameras = false;
+    let rec = common::make_recording(dir.path(), "rec.mcap", c);
+    // calibrate runs on the front-stages thread, commands on the converting one.
+    for front in [true, false] {
+        let mut pipeline = Pipeline::default();
+        let fail: hexo_dataset::convert::StageFactory = Box::new(|_| Ok(Box::new(FailAt(40))));
+        if front {
+            pipeline.calibrate = fail;
+        } else {
+            pipeline.commands = fail;
+        }
+        let out = dir.path().join(format!("ds_{front}"));
+        let err = convert(
+            std::slice::from_ref(&rec),
+            &out,
+            &ConvertOptions::default(),
+            &pipeline,
+            &mut NoProgress,
+        )
+        .map(|_| ())
+        .expect_err("the stage fails");
+        let msg = err.to_string();
+        assert!(msg.contains("planned failure"), "{msg}");
+    }
+}
+
+#[test]
+fn a_dataset_gets_its_metadata_with_its_first_episode_or_at_finish() {
+    let dir = tempfile::tempdir().unwrap();
+    let layout = hexo_dataset::Layout {
+        fps: 30,
+        robot_type: "Unitree_G1_Inspire".to_owned(),
+        cameras: vec![],
+    };
+    let out = dir.path().join("empty");
+    let w = hexo_dataset::DatasetWriter::open(
+        &out,
+        Format::LeRobotV3,
+        layout,
+        hexo_dataset::WriterOptions::default(),
+    )
+    .unwrap();
+    // Nothing committed yet: no metadata claims a dataset.
+    assert!(!out.join("meta/info.json").exists());
+    let summary = w.finish().unwrap();
+    assert_eq!(summary.episodes, 0);
+    let info: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("meta/info.json")).unwrap()).unwrap();
+    assert_eq!(info["total_episodes"], 0);
+    assert!(
+        out.join("meta/episodes/chunk-000/file-000.parquet")
+            .exists()
+    );
+}

@@ -184,7 +184,7 @@ fn exoskeleton_frames_decode_back_to_the_human_pose() {
         let state = decoder
             .decode(&device_frame(&model, f).expect("frame"))
             .expect("decode");
-        let cf = calibrated_frame(&model, &cal, f);
+        let cf = calibrated_frame(&model, &cal, f.clone());
         let s2 = via_stage
             .decode(&device_frame(&view, &cf).expect("frame"))
             .expect("decode");

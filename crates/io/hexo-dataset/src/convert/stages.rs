@@ -373,10 +373,10 @@ pub fn device_frame(model: &ExoModel, f: &ExoFrame) -> Result<DeviceFrame, Strin
     Ok(out)
 }
 
-/// Applies `cal` to a raw recorded frame (see the module docs for what comes out).
+/// Applies `cal` to a raw recorded frame, in place (see the module docs for what comes out).
 #[must_use]
-pub fn calibrated_frame(model: &ExoModel, cal: &ExoCalibration, f: &ExoFrame) -> ExoFrame {
-    let mut out = f.clone();
+pub fn calibrated_frame(model: &ExoModel, cal: &ExoCalibration, f: ExoFrame) -> ExoFrame {
+    let mut out = f;
     for (k, side) in Side::BOTH.into_iter().enumerate() {
         let a = model.arm(side);
         let c = cal.arm(side);
@@ -509,7 +509,7 @@ impl Stage for CalibrateStage {
         let Some(cal) = self.calibration.as_ref() else {
             return Ok(());
         };
-        out.push(Record::Exo(calibrated_frame(&self.setup.model, cal, &f)));
+        out.push(Record::Exo(calibrated_frame(&self.setup.model, cal, f)));
         Ok(())
     }
 }
@@ -563,7 +563,7 @@ impl RetargetStage {
         let identity = ExoCalibration::nominal(&view);
         let decoder = ExoDecoder::new(view.clone(), identity, setup.decoder)
             .map_err(|e| err(e.to_string()))?;
-        let ik = G1ArmIk::new().map_err(|e| err(e.to_string()))?;
+        let ik = default_g1_arm_ik().map_err(|e| err(e.to_string()))?;
         let retargeter = Retargeter::new(RetargetConfig::default(), &view, ik)
             .map_err(|e| err(e.to_string()))?;
         Ok(Self {
@@ -573,6 +573,17 @@ impl RetargetStage {
             warned_targets: false,
         })
     }
+}
+
+/// The G1 arm IK on the default assets folder's model, loaded once per process (parsing the
+/// model costs ~1.5 ms, more than converting a second of recording) and cloned for each stage.
+fn default_g1_arm_ik() -> Result<G1ArmIk, hexo_retarget::RetargetError> {
+    static IK: std::sync::OnceLock<G1ArmIk> = std::sync::OnceLock::new();
+    if let Some(ik) = IK.get() {
+        return Ok(ik.clone());
+    }
+    let ik = G1ArmIk::new()?;
+    Ok(IK.get_or_init(|| ik).clone())
 }
 
 /// hexo-record flag bits for a retargeted frame.
