@@ -45,6 +45,23 @@ enum What {
         #[arg(long, default_value_t = 3)]
         repeats: usize,
     },
+    /// Conversion throughput on the simulated wearer's own recordings (no cameras; retargeting
+    /// included): `hexo convert` with the recorded online poses, against reading the same files
+    /// alone (the floor) and converting with `--odometry rerun`, in one run, interleaved.
+    Convert {
+        /// Task recorded.
+        #[arg(long, default_value = "walk_place_toy")]
+        task: String,
+        /// Episodes (one recording each).
+        #[arg(long, default_value_t = 2)]
+        episodes: u32,
+        /// Seed of the recordings.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Runs of each variant (the median is reported; `--odometry rerun` runs 3 times).
+        #[arg(long, default_value_t = 9)]
+        runs: usize,
+    },
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -64,7 +81,101 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             seconds,
             repeats,
         } => crate::cmd_retarget::bench(clip.as_deref(), seconds, repeats),
+        What::Convert {
+            ref task,
+            episodes,
+            seed,
+            runs,
+        } => bench_convert(task, episodes, seed, runs),
     }
+}
+
+fn bench_convert(task: &str, episodes: u32, seed: u64, runs: usize) -> anyhow::Result<()> {
+    use hexo_dataset::convert::{
+        ConvertOptions, NoProgress, OdometryMode, Pipeline, SKIPPABLE_TOPICS, convert,
+    };
+    let dir = std::env::temp_dir().join(format!("hexo-bench-convert-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let rec_dir = dir.join("recordings");
+    println!("recording {episodes} simulated {task} episodes (no cameras, online odometry) ...");
+    let eps = crate::cmd_sim_exo::record(&crate::cmd_sim_exo::RecordExoArgs {
+        task: task.to_owned(),
+        episodes,
+        seed,
+        out: rec_dir.clone(),
+        config: None,
+        width: None,
+        height: None,
+        no_cameras: true,
+        no_online_odometry: false,
+    })?;
+    let recordings: Vec<std::path::PathBuf> = eps.iter().map(|e| e.recording.clone()).collect();
+    let convert_once = |mode: OdometryMode, k: usize| -> anyhow::Result<(f64, f64)> {
+        let out = dir.join(format!("ds_{k}"));
+        let opts = ConvertOptions {
+            odometry: mode,
+            ..Default::default()
+        };
+        let t = Instant::now();
+        let r = convert(
+            &recordings,
+            &out,
+            &opts,
+            &Pipeline::default(),
+            &mut NoProgress,
+        )?;
+        let wall = t.elapsed().as_secs_f64();
+        std::fs::remove_dir_all(&out).with_context(|| format!("removing {}", out.display()))?;
+        Ok((wall, r.recordings.iter().map(|r| r.seconds).sum()))
+    };
+    let read_once = || -> anyhow::Result<f64> {
+        let t = Instant::now();
+        for p in &recordings {
+            let mut reader = hexo_record::RecordingReader::open(p)?;
+            reader.skip_topics(&SKIPPABLE_TOPICS);
+            for e in reader {
+                e?;
+            }
+        }
+        Ok(t.elapsed().as_secs_f64())
+    };
+    let (mut conv, mut read) = (Vec::new(), Vec::new());
+    let mut rec_s = 0.0;
+    for k in 0..runs.max(1) {
+        let (w, s) = convert_once(OdometryMode::Auto, k)?;
+        conv.push(w);
+        rec_s = s;
+        read.push(read_once()?);
+    }
+    let mut rerun = Vec::new();
+    for k in 0..3 {
+        rerun.push(convert_once(OdometryMode::Rerun, runs + k)?.0);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let (c, r, o) = (median(&mut conv), median(&mut read), median(&mut rerun));
+    println!(
+        "{} recordings, {rec_s:.1} s of episodes, medians of {} interleaved runs:",
+        recordings.len(),
+        conv.len()
+    );
+    println!(
+        "  convert (recorded online poses)   {:>8.1} ms   {:>6.0}× real time",
+        c * 1e3,
+        rec_s / c
+    );
+    println!(
+        "  reading alone (the floor)         {:>8.1} ms   {:>6.0}× real time   ratio {:.2}",
+        r * 1e3,
+        rec_s / r,
+        r / c
+    );
+    println!(
+        "  convert --odometry rerun (3 runs) {:>8.1} ms   {:>6.0}× real time   ratio {:.1}",
+        o * 1e3,
+        rec_s / o,
+        o / c
+    );
+    Ok(())
 }
 
 #[allow(clippy::cast_precision_loss)]
