@@ -12,6 +12,11 @@
 //! commands turns poses into `/robot/base_command`) and may delay them by less than
 //! [`ConvertOptions::max_latency_s`].
 //!
+//! Three threads share the work: the reader ([`hexo_record::ReadAhead`]), the first two stages
+//! (calibrate, retarget) and the calling thread (the other stages, the assembler, the writer);
+//! records cross between them in batches, a few batches at most waiting, so memory stays
+//! bounded. Stages are therefore `Send`.
+//!
 //! The [`Assembler`] builds a frame at `t_k = t_begin + k / fps` for every `k` with
 //! `t_k ≤ t_end` of each episode (`/hexo/episode` begin … end) once the recording has passed
 //! `t_k + max_latency_s`:
