@@ -73,6 +73,11 @@ pub trait Stage: Send {
     fn reads(&self, _topic: &str) -> bool {
         false
     }
+    /// Whether the stage passes every record on unchanged and holds nothing (conversion then
+    /// leaves it out).
+    fn passes_through(&self) -> bool {
+        false
+    }
 }
 
 /// Topics that only stages use (the assembler does not): the LiDAR scans and the LiDAR's IMU,
@@ -148,6 +153,9 @@ impl Stage for PassThrough {
     fn process(&mut self, record: Record, out: &mut Vec<Record>) -> Result<(), DatasetError> {
         out.push(record);
         Ok(())
+    }
+    fn passes_through(&self) -> bool {
+        true
     }
 }
 
@@ -584,56 +592,27 @@ fn convert_one(
     // Three threads: the reader (decompressing and decoding), the front stages (calibrate and
     // retarget, the costly per-frame work) and this one (the later stages, the assembler and
     // the writer). Records cross in batches; at most a few batches wait between two threads.
+    // Stages that only pass records on are left out; without front stages there is no front
+    // thread (a hop that does nothing costs more than it saves).
     let later_from = FRONT_STAGES.min(chain.len());
     let mut later = chain.split_off(later_from);
-    let front = chain;
-    let reader = ReadAhead::new(reader)?;
-    std::thread::scope(|scope| -> Result<(), DatasetError> {
-        let (tx, rx) = std::sync::mpsc::sync_channel(QUEUED_BATCHES);
-        let worker = std::thread::Builder::new()
-            .name("hexo-front-stages".to_owned())
-            .spawn_scoped(scope, move || run_front(reader, front, &tx))
-            .map_err(io(path))?;
-        let mut bufs: Vec<Vec<Record>> = vec![Vec::new(); later.len() + 1];
-        for msg in rx {
-            match msg {
-                FrontMsg::Batch {
-                    records,
-                    marks,
-                    position,
-                } => {
-                    let mut records = records.into_iter();
-                    for (t, n) in marks {
-                        first.get_or_insert(t);
-                        last = last.max(t);
-                        asm.watermark = asm.watermark.max(t);
-                        for r in records.by_ref().take(n) {
-                            push_through(
-                                r,
-                                &mut later,
-                                &mut bufs,
-                                &mut asm,
-                                writer,
-                                progress,
-                                &mut report,
-                            )?;
-                        }
-                    }
-                    progress.position(position);
-                }
-                FrontMsg::Stopped(RecordError::Damaged(d)) => {
-                    let msg = d.to_string();
-                    progress.warn(&msg);
-                    report.damage = Some(msg);
-                    asm.damage = Some(d);
-                }
-                FrontMsg::Stopped(e) => {
-                    let msg = e.to_string();
-                    progress.warn(&msg);
-                    report.damage = Some(msg);
-                }
-                FrontMsg::Flushed(records) => {
-                    for r in records {
+    later.retain(|s| !s.passes_through());
+    let mut front = chain;
+    front.retain(|s| !s.passes_through());
+    let mut bufs: Vec<Vec<Record>> = vec![Vec::new(); later.len() + 1];
+    let mut handle = |msg: FrontMsg| -> Result<(), DatasetError> {
+        match msg {
+            FrontMsg::Batch {
+                records,
+                marks,
+                position,
+            } => {
+                let mut records = records.into_iter();
+                for (t, n) in marks {
+                    first.get_or_insert(t);
+                    last = last.max(t);
+                    asm.watermark = asm.watermark.max(t);
+                    for r in records.by_ref().take(n) {
                         push_through(
                             r,
                             &mut later,
@@ -645,22 +624,80 @@ fn convert_one(
                         )?;
                     }
                 }
-                FrontMsg::Failed(e) => return Err(e),
+                progress.position(position);
             }
-        }
-        if worker.join().is_err() {
-            return Err(DatasetError::Stage {
-                stage: "front stages",
-                time: last,
-                reason: format!("{}: the thread panicked", path.display()),
-            });
-        }
-        // Flush the later stages in order, then the assembler.
-        for r in flush(&mut later)? {
-            asm.push(r, writer, &mut *progress, &mut report)?;
+            FrontMsg::Stopped(RecordError::Damaged(d)) => {
+                let msg = d.to_string();
+                progress.warn(&msg);
+                report.damage = Some(msg);
+                asm.damage = Some(d);
+            }
+            FrontMsg::Stopped(e) => {
+                let msg = e.to_string();
+                progress.warn(&msg);
+                report.damage = Some(msg);
+            }
+            FrontMsg::Flushed(records) => {
+                for r in records {
+                    push_through(
+                        r,
+                        &mut later,
+                        &mut bufs,
+                        &mut asm,
+                        writer,
+                        progress,
+                        &mut report,
+                    )?;
+                }
+                // Then the later stages, in order, into the assembler.
+                for r in flush(&mut later)? {
+                    asm.push(r, writer, &mut *progress, &mut report)?;
+                }
+            }
+            FrontMsg::Failed(e) => return Err(e),
         }
         Ok(())
-    })?;
+    };
+    if front.is_empty() {
+        // Nothing costly per record: reading on this thread is faster than handing records over
+        // (allocated on one thread, freed on another).
+        let mut failed = None;
+        run_front(
+            Entries::Inline(reader),
+            front,
+            &mut |msg| match handle(msg) {
+                Ok(()) => true,
+                Err(e) => {
+                    failed = Some(e);
+                    false
+                }
+            },
+        );
+        if let Some(e) = failed {
+            return Err(e);
+        }
+    } else {
+        let reader = ReadAhead::new(reader)?;
+        std::thread::scope(|scope| -> Result<(), DatasetError> {
+            let (tx, rx) = std::sync::mpsc::sync_channel(QUEUED_BATCHES);
+            let worker = std::thread::Builder::new()
+                .name("hexo-front-stages".to_owned())
+                .spawn_scoped(scope, move || {
+                    run_front(Entries::Ahead(reader), front, &mut |msg| {
+                        tx.send(msg).is_ok()
+                    });
+                })
+                .map_err(io(path))?;
+            for msg in rx {
+                handle(msg)?;
+            }
+            worker.join().map_err(|_| DatasetError::Stage {
+                stage: "front stages",
+                time: Time::ZERO,
+                reason: format!("{}: the thread panicked", path.display()),
+            })
+        })?;
+    }
     asm.finish(writer, progress, &mut report)?;
     report.seconds = first.map_or(0.0, |f| (last - f).as_secs_f64());
     Ok(report)
@@ -690,12 +727,13 @@ enum FrontMsg {
     Failed(DatasetError),
 }
 
-/// The front-stages thread: reads entries, runs them through `front` and sends the results on
-/// in batches.
+/// The front stages' loop: reads entries, runs them through `front` and hands the results to
+/// `emit` in batches (`emit` returns false when the consumer stopped), then what the stages
+/// held at the end ([`FrontMsg::Flushed`], always last unless something failed).
 fn run_front(
-    mut reader: ReadAhead,
+    mut reader: Entries,
     mut front: Vec<Box<dyn Stage>>,
-    tx: &std::sync::mpsc::SyncSender<FrontMsg>,
+    emit: &mut dyn FnMut(FrontMsg) -> bool,
 ) {
     let mut bufs: Vec<Vec<Record>> = vec![Vec::new(); front.len() + 1];
     let mut records = Vec::new();
@@ -714,7 +752,7 @@ fn run_front(
         bufs[0].clear();
         bufs[0].push(e.record);
         if let Err(err) = run_chain(&mut front, &mut bufs) {
-            let _ = tx.send(FrontMsg::Failed(err));
+            emit(FrontMsg::Failed(err));
             return;
         }
         let out = &mut bufs[front.len()];
@@ -727,7 +765,7 @@ fn run_front(
                 marks: std::mem::take(&mut marks),
                 position: reader.position(),
             };
-            if tx.send(batch).is_err() {
+            if !emit(batch) {
                 return; // the consumer stopped
             }
         }
@@ -737,18 +775,44 @@ fn run_front(
         marks,
         position: reader.position(),
     };
-    if tx.send(batch).is_err() {
+    if !emit(batch) {
         return;
     }
     if let Some(e) = stopped
-        && tx.send(FrontMsg::Stopped(e)).is_err()
+        && !emit(FrontMsg::Stopped(e))
     {
         return;
     }
-    let _ = tx.send(match flush(&mut front) {
+    emit(match flush(&mut front) {
         Ok(records) => FrontMsg::Flushed(records),
         Err(e) => FrontMsg::Failed(e),
     });
+}
+
+/// A recording's entries, read on the calling thread or on one of their own.
+enum Entries {
+    Inline(RecordingReader),
+    Ahead(ReadAhead),
+}
+
+impl Entries {
+    fn position(&self) -> u64 {
+        match self {
+            Entries::Inline(r) => r.position(),
+            Entries::Ahead(r) => r.position(),
+        }
+    }
+}
+
+impl Iterator for Entries {
+    type Item = Result<hexo_record::Entry, RecordError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        match self {
+            Entries::Inline(r) => r.next(),
+            Entries::Ahead(r) => r.next(),
+        }
+    }
 }
 
 /// Runs the records in `bufs[0]` through `chain`; the output is in `bufs[chain.len()]`.
