@@ -115,4 +115,4 @@ pub use model::{
     Body, BodyId, Frame, FrameId, FrameRef, Joint, JointId, JointKind, JointSpec, KinModel,
     KinModelBuilder,
 };
-pub use subchain::{SubChain, SubChainReport};
+pub use subchain::{OrientationSolutions, SubChain, SubChainReport};

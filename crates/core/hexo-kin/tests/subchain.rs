@@ -287,3 +287,38 @@ fn unreachable_and_bad_inputs() {
         })
     ));
 }
+
+#[test]
+fn closed_form_orientation_solutions_reach_the_target_and_include_the_generating_pose() {
+    let model = test_tree();
+    let mut data = KinData::new(&model);
+    let mut rng = ChaCha8Rng::seed_from_u64(47);
+    let hand = model.frame_id("hand").unwrap();
+    // Three hinges with fixed rotations between them (and a non-zero reference on j4).
+    let joints = ids(&model, ["j2", "j4", "j6"]);
+    let mut found = 0;
+    for _ in 0..20 {
+        let q = random_q(&model, &mut rng);
+        forward_kinematics(&model, &mut data, &q).unwrap();
+        let chain = SubChain::<3>::extract(&model, &data, joints, hand).unwrap();
+        for _ in 0..20 {
+            let qc = random_chain_q(&chain, &mut rng);
+            let target = chain.fk(&qc).rotation;
+            let sols = chain.orientation_solutions(&target);
+            for s in sols.as_slice() {
+                assert!(chain.fk(s).rotation.angle_to(&target) < 1e-9);
+            }
+            // One of them is the pose that made the target (angles modulo 2π).
+            let wrap = |a: f64| (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU);
+            if sols
+                .as_slice()
+                .iter()
+                .any(|s| (0..3).all(|i| (wrap(s[i]) - wrap(qc[i])).abs() < 1e-7))
+            {
+                found += 1;
+            }
+        }
+    }
+    // Only axes that happen to be degenerate for a pose may miss; nearly all must be found.
+    assert!(found >= 390, "{found} of 400");
+}

@@ -316,8 +316,40 @@ fn solve_from(
     Some((sol, report))
 }
 
-/// Warm-started solve; when it does not converge (a branch ended at a joint limit), the
-/// analytic seeds and the zero pose are tried and the best result kept. Iterations add up.
+/// Largest joint change, rad, for which the closed-form solution nearest the warm start is
+/// taken as it is. At 100 Hz an arm moves far less per frame; a bigger change means the pose is
+/// near the shoulder's or wrist's gimbal lock, where the closed form jumps between equivalent
+/// angle sets and the damped solver, which stays near the warm start, is used instead.
+const CLOSED_FORM_MAX_STEP: f64 = 0.3;
+
+/// The closed-form solution ([`SubChain::orientation_solutions`]) nearest `q` (angles taken
+/// modulo 2π toward `q`), if it is within the joint limits and at most
+/// [`CLOSED_FORM_MAX_STEP`] from `q` in every joint.
+fn closed_form_near(
+    chain: &SubChain<3>,
+    target: &UnitQuaternion<f64>,
+    q: &[f64; 3],
+) -> Option<[f64; 3]> {
+    use std::f64::consts::TAU;
+    let (lo, hi) = chain.limits();
+    let mut best: Option<([f64; 3], f64)> = None;
+    for s in chain.orientation_solutions(target).as_slice() {
+        let near: [f64; 3] = std::array::from_fn(|i| s[i] + TAU * ((q[i] - s[i]) / TAU).round());
+        if (0..3).any(|i| near[i] < lo[i] || near[i] > hi[i]) {
+            continue;
+        }
+        let step = (0..3).map(|i| (near[i] - q[i]).abs()).fold(0.0, f64::max);
+        if step <= CLOSED_FORM_MAX_STEP && best.is_none_or(|(_, b)| step < b) {
+            best = Some((near, step));
+        }
+    }
+    best.map(|(s, _)| s)
+}
+
+/// The closed form when its solution near the warm start is within the limits (no iterations);
+/// else a warm-started damped solve, and when that does not converge (a branch ended at a joint
+/// limit) the analytic seeds and the zero pose are tried and the best result kept. Iterations
+/// add up.
 fn solve(
     chain: &SubChain<3>,
     target: UnitQuaternion<f64>,
@@ -325,6 +357,18 @@ fn solve(
     q: &mut [f64; 3],
     opts: &IkOptions,
 ) -> IkReport {
+    if q.iter().all(|v| v.is_finite())
+        && let Some(sol) = closed_form_near(chain, &target, q)
+    {
+        *q = sol;
+        return IkReport {
+            iterations: 0,
+            rotation_error: chain.fk(&sol).rotation.angle_to(&target),
+            point_error: 0.0,
+            converged: true,
+            at_limit: 0,
+        };
+    }
     let goal = Goal::orientation(target);
     let Some((mut best, mut report)) = solve_from(chain, &goal, *q, opts) else {
         // Only a non-finite target or warm start gets here: keep `q`, report it as unreached.
@@ -445,6 +489,50 @@ mod tests {
             let j = &BODY_JOINTS[i];
             rng.random_range(j.lower * 0.9..j.upper * 0.9)
         })
+    }
+
+    #[test]
+    fn the_closed_form_and_the_damped_solver_agree_on_g1_shoulders_and_wrists() {
+        let Some(k) = ik() else { return };
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        let opts = IkOptions {
+            orientation_tolerance: 1e-9,
+            max_iterations: 100,
+            ..IkOptions::default()
+        };
+        let (mut closed, mut total) = (0, 0);
+        for side in Side::BOTH {
+            let a = k.arm(side);
+            for (chain, first) in [(&a.shoulder, 0), (&a.wrist, 4)] {
+                for _ in 0..300 {
+                    let q = random_arm_q(&mut rng, side);
+                    let q3 = [q[first], q[first + 1], q[first + 2]];
+                    let target = chain.fk(&q3).rotation;
+                    // A warm start one frame of fast motion away.
+                    let warm: [f64; 3] =
+                        std::array::from_fn(|i| q3[i] + rng.random_range(-0.05..0.05));
+                    let warm = chain.clamp(warm);
+                    total += 1;
+                    let Some(cf) = closed_form_near(chain, &target, &warm) else {
+                        continue;
+                    };
+                    closed += 1;
+                    assert!(chain.fk(&cf).rotation.angle_to(&target) < 1e-9);
+                    let (lm, _) =
+                        solve_from(chain, &Goal::orientation(target), warm, &opts).expect("lm");
+                    let d = (0..3).map(|i| (cf[i] - lm[i]).abs()).fold(0.0, f64::max);
+                    assert!(
+                        d < 1e-6,
+                        "closed form {cf:?} vs damped {lm:?} from {warm:?}"
+                    );
+                }
+            }
+        }
+        // Away from gimbal lock nearly every frame is solved in closed form.
+        assert!(
+            closed * 10 >= total * 9,
+            "{closed} of {total} in closed form"
+        );
     }
 
     #[test]
