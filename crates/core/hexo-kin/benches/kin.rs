@@ -245,6 +245,17 @@ fn bench_subchain<M: Measurement>(g: &mut BenchmarkGroup<'_, M>) {
             });
         });
     }
+    // The closed form on the same shoulder problems (against the warm damped solve above).
+    let sh_rot: Vec<_> = sh_ori
+        .iter()
+        .map(|(goal, _)| goal.world_from_target.rotation)
+        .collect();
+    g.bench_function("subchain3/shoulder_orientation_closed_form", |b| {
+        b.iter(|| {
+            i = (i + 1) % POOL;
+            sh.orientation_solutions(black_box(&sh_rot[i]))
+        });
+    });
     g.bench_function("subchain3/shoulder_orientation_cold", |b| {
         b.iter(|| {
             i = (i + 1) % POOL;

@@ -554,7 +554,8 @@ impl SubChain<3> {
     /// Returns no solution when a joint slides, when the middle axis is parallel to the first
     /// or the last (the decomposition is then not unique), or when `target` is out of reach of
     /// the axes. Each solution is checked by FK and kept only within 1e-9 rad of `target`.
-    /// About 0.2 µs, against ~1 µs for a warm-started [`Self::solve`] on the same problem.
+    /// About half the time of a warm-started [`Self::solve`] on the same problem (0.5 µs
+    /// against 1.1 µs on the G1 shoulder, `cargo bench -p hexo-kin`), and exact.
     #[must_use]
     pub fn orientation_solutions(&self, target: &UnitQuaternion<f64>) -> OrientationSolutions {
         let mut out = OrientationSolutions::default();
