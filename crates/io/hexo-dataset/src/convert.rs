@@ -12,10 +12,11 @@
 //! commands turns poses into `/robot/base_command`) and may delay them by less than
 //! [`ConvertOptions::max_latency_s`].
 //!
-//! Three threads share the work: the reader ([`hexo_record::ReadAhead`]), the first two stages
-//! (calibrate, retarget) and the calling thread (the other stages, the assembler, the writer);
-//! records cross between them in batches, a few batches at most waiting, so memory stays
-//! bounded. Stages are therefore `Send`.
+//! When calibrate or retarget has work (an exoskeleton recording), three threads share it: the
+//! reader ([`hexo_record::ReadAhead`]), those two stages and the calling thread (the other
+//! stages, the assembler, the writer); records cross between them in batches, a few batches at
+//! most waiting, so memory stays bounded. Stages are therefore `Send`. Otherwise everything
+//! runs on the calling thread.
 //!
 //! The [`Assembler`] builds a frame at `t_k = t_begin + k / fps` for every `k` with
 //! `t_k ≤ t_end` of each episode (`/hexo/episode` begin … end) once the recording has passed
@@ -421,40 +422,30 @@ pub fn probe_layout(path: &Path, options: &ConvertOptions) -> Result<Layout, Dat
     // A complete recording's summary says which cameras it has: only their chunks are read, up
     // to the first image of each. A recording without one (cut by a crash) is read for 3 s.
     let camera_topics = Camera::ALL.map(hexo_record::topics::camera);
-    let mut present: Option<Vec<Camera>> = None;
-    let mut limit_s = 3.0;
-    if let Some(counts) = reader.summary_counts() {
-        let cameras: Vec<Camera> = Camera::ALL
-            .into_iter()
-            .filter(|&c| {
+    let (wanted, limit_s): (Vec<Camera>, f64) = match reader.summary_counts() {
+        Some(counts) => {
+            let others: Vec<&str> = counts
+                .keys()
+                .map(String::as_str)
+                .filter(|t| !camera_topics.contains(t))
+                .collect();
+            reader.skip_topics(&others);
+            let present = Camera::ALL.into_iter().filter(|&c| {
                 counts
                     .get(hexo_record::topics::camera(c))
                     .is_some_and(|&n| n > 0)
-            })
-            .collect();
-        if cameras.is_empty() {
-            return Ok(Layout {
-                fps: options.fps,
-                robot_type: options.robot_type.clone(),
-                cameras: Vec::new(),
             });
+            (present.collect(), f64::INFINITY)
         }
-        let others: Vec<&str> = counts
-            .keys()
-            .map(String::as_str)
-            .filter(|t| !camera_topics.contains(t))
-            .chain(SKIPPABLE_TOPICS)
-            .collect();
-        reader.skip_topics(&others);
-        present = Some(cameras);
-        limit_s = f64::INFINITY;
-    } else {
-        reader.skip_topics(&SKIPPABLE_TOPICS);
-    }
-    let wanted = |c: Camera| present.as_ref().is_none_or(|p| p.contains(&c));
+        None => {
+            reader.skip_topics(&SKIPPABLE_TOPICS);
+            (Camera::ALL.to_vec(), 3.0)
+        }
+    };
     let mut sizes: [Option<(u32, u32)>; 3] = [None; 3];
     let mut first: Option<Time> = None;
-    while let Some(e) = reader.next() {
+    while !wanted.iter().all(|c| sizes[c.index()].is_some()) {
+        let Some(e) = reader.next() else { break };
         let e = match e {
             Ok(e) => e,
             Err(RecordError::Damaged(_)) => break,
@@ -467,10 +458,7 @@ pub fn probe_layout(path: &Path, options: &ConvertOptions) -> Result<Layout, Dat
             let rgb = hexo_record::jpeg::decode_jpeg(&img.data)?;
             sizes[img.camera.index()] = Some((rgb.width, rgb.height));
         }
-        let all = Camera::ALL
-            .into_iter()
-            .all(|c| !wanted(c) || sizes[c.index()].is_some());
-        if all || (e.log_time - t0).as_secs_f64() > limit_s {
+        if (e.log_time - t0).as_secs_f64() > limit_s {
             break;
         }
     }
@@ -575,30 +563,26 @@ fn convert_one(
         calibration: calibration.as_ref(),
         options,
     };
-    let mut chain: Vec<Box<dyn Stage>> = vec![
-        (pipeline.calibrate)(&ctx)?,
-        (pipeline.retarget)(&ctx)?,
-        (pipeline.odometry)(&ctx)?,
-        (pipeline.commands)(&ctx)?,
-    ];
+    // The front stages (calibrate, retarget: the per-frame work) and the later ones. Stages
+    // that only pass records on are left out.
+    let mut front: Vec<Box<dyn Stage>> =
+        vec![(pipeline.calibrate)(&ctx)?, (pipeline.retarget)(&ctx)?];
+    let mut later: Vec<Box<dyn Stage>> =
+        vec![(pipeline.odometry)(&ctx)?, (pipeline.commands)(&ctx)?];
+    front.retain(|s| !s.passes_through());
+    later.retain(|s| !s.passes_through());
     let unread: Vec<&str> = SKIPPABLE_TOPICS
         .into_iter()
-        .filter(|topic| !chain.iter().any(|s| s.reads(topic)))
+        .filter(|topic| !front.iter().chain(&later).any(|s| s.reads(topic)))
         .collect();
     reader.skip_topics(&unread);
     let mut asm = Assembler::new(path, reader.file_len(), &info, writer.layout(), options);
     let mut first: Option<Time> = None;
     let mut last = Time::ZERO;
-    // Three threads: the reader (decompressing and decoding), the front stages (calibrate and
-    // retarget, the costly per-frame work) and this one (the later stages, the assembler and
-    // the writer). Records cross in batches; at most a few batches wait between two threads.
-    // Stages that only pass records on are left out; without front stages there is no front
-    // thread (a hop that does nothing costs more than it saves).
-    let later_from = FRONT_STAGES.min(chain.len());
-    let mut later = chain.split_off(later_from);
-    later.retain(|s| !s.passes_through());
-    let mut front = chain;
-    front.retain(|s| !s.passes_through());
+    // With front stages, three threads: the reader (decompressing and decoding), the front
+    // stages and this one (the later stages, the assembler and the writer). Records cross in
+    // batches; at most a few batches wait between two threads. Without front stages all runs
+    // here (a hand-off that saves no work costs more than it saves).
     let mut bufs: Vec<Vec<Record>> = vec![Vec::new(); later.len() + 1];
     let mut handle = |msg: FrontMsg| -> Result<(), DatasetError> {
         match msg {
@@ -636,23 +620,6 @@ fn convert_one(
                 let msg = e.to_string();
                 progress.warn(&msg);
                 report.damage = Some(msg);
-            }
-            FrontMsg::Flushed(records) => {
-                for r in records {
-                    push_through(
-                        r,
-                        &mut later,
-                        &mut bufs,
-                        &mut asm,
-                        writer,
-                        progress,
-                        &mut report,
-                    )?;
-                }
-                // Then the later stages, in order, into the assembler.
-                for r in flush(&mut later)? {
-                    asm.push(r, writer, &mut *progress, &mut report)?;
-                }
             }
             FrontMsg::Failed(e) => return Err(e),
         }
@@ -698,13 +665,14 @@ fn convert_one(
             })
         })?;
     }
+    // The front stages' remains came last; then the later stages', in order.
+    for r in flush(&mut later)? {
+        asm.push(r, writer, &mut *progress, &mut report)?;
+    }
     asm.finish(writer, progress, &mut report)?;
     report.seconds = first.map_or(0.0, |f| (last - f).as_secs_f64());
     Ok(report)
 }
-
-/// How many of the pipeline's stages run on the front thread (calibrate, retarget).
-const FRONT_STAGES: usize = 2;
 
 /// Batches waiting between two threads at most.
 const QUEUED_BATCHES: usize = 4;
@@ -721,15 +689,13 @@ enum FrontMsg {
     },
     /// Reading stopped at this error (damage); what was read before it has been sent.
     Stopped(RecordError),
-    /// What the front stages held at the end, in order (sent last).
-    Flushed(Vec<Record>),
     /// A stage failed: the conversion of this recording stops.
     Failed(DatasetError),
 }
 
 /// The front stages' loop: reads entries, runs them through `front` and hands the results to
-/// `emit` in batches (`emit` returns false when the consumer stopped), then what the stages
-/// held at the end ([`FrontMsg::Flushed`], always last unless something failed).
+/// `emit` in batches (`emit` returns false when the consumer stopped); what the stages hold at
+/// the end comes last, as a batch stamped with the last entry's time.
 fn run_front(
     mut reader: Entries,
     mut front: Vec<Box<dyn Stage>>,
@@ -740,6 +706,8 @@ fn run_front(
     let mut marks = Vec::new();
     let mut weight = 0;
     let mut stopped = None;
+    // Latest entry time (the stamp of what the stages flush at the end).
+    let mut last = Time::ZERO;
     while let Some(entry) = reader.next() {
         let e = match entry {
             Ok(e) => e,
@@ -748,6 +716,7 @@ fn run_front(
                 break;
             }
         };
+        last = last.max(e.log_time);
         weight += hexo_record::record_weight(&e.record);
         bufs[0].clear();
         bufs[0].push(e.record);
@@ -784,7 +753,11 @@ fn run_front(
         return;
     }
     emit(match flush(&mut front) {
-        Ok(records) => FrontMsg::Flushed(records),
+        Ok(records) => FrontMsg::Batch {
+            marks: vec![(last, records.len())],
+            records,
+            position: reader.position(),
+        },
         Err(e) => FrontMsg::Failed(e),
     });
 }
