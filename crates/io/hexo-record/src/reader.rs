@@ -166,10 +166,7 @@ impl RecordingReader {
 
     /// The summary section (read the first time it is asked for).
     fn summary(&mut self) -> Option<&mcap::Summary> {
-        let (path, len) = (&self.path, self.file_len);
-        self.summary
-            .get_or_insert_with(|| read_summary(path, len))
-            .as_ref()
+        cached_summary(&mut self.summary, &self.path, self.file_len)
     }
 
     /// Stops decoding messages on `topic` (they are counted in [`Self::skipped`]): a reader
@@ -211,15 +208,13 @@ impl RecordingReader {
             return;
         }
         let (from, file_len) = (self.delivered + self.skipped_bytes, self.file_len);
-        let skip = std::mem::take(&mut self.skip);
-        let Some(summary) = self.summary() else {
-            self.skip = skip;
+        let Some(summary) = cached_summary(&mut self.summary, &self.path, file_len) else {
             return;
         };
         let skipped: Vec<u16> = summary
             .channels
             .iter()
-            .filter(|(_, c)| skip.iter().any(|t| *t == c.topic))
+            .filter(|(_, c)| self.skip.contains(&c.topic))
             .map(|(id, _)| *id)
             .collect();
         let mut ranges: Vec<(u64, u64)> = summary
@@ -239,7 +234,6 @@ impl RecordingReader {
             })
             .filter(|&(_, end)| end <= file_len)
             .collect();
-        self.skip = skip;
         ranges.sort_unstable();
         self.skip_ranges = ranges.into();
     }
@@ -517,6 +511,18 @@ fn read_some(
         }
     }
     Ok(filled)
+}
+
+/// `cache`, filled with [`read_summary`] the first time (a free function, so callers can
+/// borrow the reader's other fields beside it).
+fn cached_summary<'a>(
+    cache: &'a mut Option<Option<mcap::Summary>>,
+    path: &Path,
+    file_len: u64,
+) -> Option<&'a mcap::Summary> {
+    cache
+        .get_or_insert_with(|| read_summary(path, file_len))
+        .as_ref()
 }
 
 /// The summary section of a complete MCAP file (`None` without one, e.g. a file cut by a crash).
