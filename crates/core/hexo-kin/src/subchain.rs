@@ -555,7 +555,8 @@ impl SubChain<3> {
     /// or the last (the decomposition is then not unique), or when `target` is out of reach of
     /// the axes. Each solution is checked by FK and kept only within 1e-9 rad of `target`.
     /// About half the time of a warm-started [`Self::solve`] on the same problem (0.5 µs
-    /// against 1.1 µs on the G1 shoulder, `cargo bench -p hexo-kin`), and exact.
+    /// against 1.1 µs on the shoulder of `cargo bench -p hexo-kin`'s G1-shaped test humanoid),
+    /// and exact.
     #[must_use]
     pub fn orientation_solutions(&self, target: &UnitQuaternion<f64>) -> OrientationSolutions {
         let mut out = OrientationSolutions::default();
@@ -605,8 +606,11 @@ impl SubChain<3> {
                 theta1 + self.reference[1],
                 theta2 + self.reference[2],
             ];
-            if sol.iter().all(|x| x.is_finite()) && self.fk(&sol).rotation.angle_to(target) < 1e-9 {
-                out.push(sol);
+            if sol.iter().all(|x| x.is_finite()) {
+                let error = self.fk(&sol).rotation.angle_to(target);
+                if error < 1e-9 {
+                    out.push(sol, error);
+                }
             }
         }
         out
@@ -617,13 +621,15 @@ impl SubChain<3> {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct OrientationSolutions {
     items: [[f64; 3]; 2],
+    errors: [f64; 2],
     len: usize,
 }
 
 impl OrientationSolutions {
-    fn push(&mut self, q: [f64; 3]) {
+    fn push(&mut self, q: [f64; 3], error: f64) {
         if self.len < 2 {
             self.items[self.len] = q;
+            self.errors[self.len] = error;
             self.len += 1;
         }
     }
@@ -632,6 +638,13 @@ impl OrientationSolutions {
     #[must_use]
     pub fn as_slice(&self) -> &[[f64; 3]] {
         &self.items[..self.len]
+    }
+
+    /// Their remaining orientation errors (FK against the target, rad; below 1e-9), in the same
+    /// order.
+    #[must_use]
+    pub fn errors(&self) -> &[f64] {
+        &self.errors[..self.len]
     }
 }
 

@@ -305,8 +305,9 @@ fn closed_form_orientation_solutions_reach_the_target_and_include_the_generating
             let qc = random_chain_q(&chain, &mut rng);
             let target = chain.fk(&qc).rotation;
             let sols = chain.orientation_solutions(&target);
-            for s in sols.as_slice() {
-                assert!(chain.fk(s).rotation.angle_to(&target) < 1e-9);
+            for (s, &e) in sols.as_slice().iter().zip(sols.errors()) {
+                let error = chain.fk(s).rotation.angle_to(&target);
+                assert!(error < 1e-9 && (error - e).abs() < 1e-15);
             }
             // One of them is the pose that made the target (angles modulo 2π).
             let wrap = |a: f64| (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU);

@@ -323,27 +323,28 @@ fn solve_from(
 const CLOSED_FORM_MAX_STEP: f64 = 0.3;
 
 /// The closed-form solution ([`SubChain::orientation_solutions`]) nearest `q` (angles taken
-/// modulo 2π toward `q`), if it is within the joint limits and at most
-/// [`CLOSED_FORM_MAX_STEP`] from `q` in every joint.
+/// modulo 2π toward `q`) and its orientation error, if it is within the joint limits and at
+/// most [`CLOSED_FORM_MAX_STEP`] from `q` in every joint.
 fn closed_form_near(
     chain: &SubChain<3>,
     target: &UnitQuaternion<f64>,
     q: &[f64; 3],
-) -> Option<[f64; 3]> {
+) -> Option<([f64; 3], f64)> {
     use std::f64::consts::TAU;
     let (lo, hi) = chain.limits();
-    let mut best: Option<([f64; 3], f64)> = None;
-    for s in chain.orientation_solutions(target).as_slice() {
+    let sols = chain.orientation_solutions(target);
+    let mut best: Option<([f64; 3], f64, f64)> = None;
+    for (s, &error) in sols.as_slice().iter().zip(sols.errors()) {
         let near: [f64; 3] = std::array::from_fn(|i| s[i] + TAU * ((q[i] - s[i]) / TAU).round());
         if (0..3).any(|i| near[i] < lo[i] || near[i] > hi[i]) {
             continue;
         }
         let step = (0..3).map(|i| (near[i] - q[i]).abs()).fold(0.0, f64::max);
-        if step <= CLOSED_FORM_MAX_STEP && best.is_none_or(|(_, b)| step < b) {
-            best = Some((near, step));
+        if step <= CLOSED_FORM_MAX_STEP && best.is_none_or(|(_, _, b)| step < b) {
+            best = Some((near, error, step));
         }
     }
-    best.map(|(s, _)| s)
+    best.map(|(s, error, _)| (s, error))
 }
 
 /// The closed form when its solution near the warm start is within the limits (no iterations);
@@ -358,12 +359,12 @@ fn solve(
     opts: &IkOptions,
 ) -> IkReport {
     if q.iter().all(|v| v.is_finite())
-        && let Some(sol) = closed_form_near(chain, &target, q)
+        && let Some((sol, rotation_error)) = closed_form_near(chain, &target, q)
     {
         *q = sol;
         return IkReport {
             iterations: 0,
-            rotation_error: chain.fk(&sol).rotation.angle_to(&target),
+            rotation_error,
             point_error: 0.0,
             converged: true,
             at_limit: 0,
@@ -513,11 +514,12 @@ mod tests {
                         std::array::from_fn(|i| q3[i] + rng.random_range(-0.05..0.05));
                     let warm = chain.clamp(warm);
                     total += 1;
-                    let Some(cf) = closed_form_near(chain, &target, &warm) else {
+                    let Some((cf, error)) = closed_form_near(chain, &target, &warm) else {
                         continue;
                     };
                     closed += 1;
-                    assert!(chain.fk(&cf).rotation.angle_to(&target) < 1e-9);
+                    assert!(error < 1e-9);
+                    assert!((chain.fk(&cf).rotation.angle_to(&target) - error).abs() < 1e-12);
                     let (lm, _) =
                         solve_from(chain, &Goal::orientation(target), warm, &opts).expect("lm");
                     let d = (0..3).map(|i| (cf[i] - lm[i]).abs()).fold(0.0, f64::max);
