@@ -156,8 +156,8 @@ pub fn write_file_derived(path: &Path, bytes: &[u8]) -> Result<PathBuf, DatasetE
 }
 
 /// Syncs files and the folders that hold them (so their renames are durable too). The syncs
-/// run concurrently: the file system then commits them together (one journal commit on ext4
-/// instead of one per file, ~0.5 ms each on this machine's disk).
+/// run concurrently, so the file system can commit them together: a LeRobot dataset's 6
+/// metadata files and 2 folders took ~1 ms here, against ~2.3 ms one after the other.
 ///
 /// # Errors
 /// [`DatasetError::Io`] (the first failure).

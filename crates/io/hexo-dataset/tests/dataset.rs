@@ -598,16 +598,27 @@ fn a_failing_stage_on_either_thread_stops_the_conversion_with_its_error() {
     let mut c = common::cfg(3, 0.6, 4);
     c.cameras = false;
     let rec = common::make_recording(dir.path(), "rec.mcap", c);
-    // calibrate runs on the front-stages thread, commands on the converting one.
-    for front in [true, false] {
+    // calibrate runs on the front-stages thread, commands on the converting one; a front stage
+    // that never fails makes the converting thread fail while the front thread still runs, and
+    // without one (this recording has nothing to calibrate) everything runs on one thread.
+    let fail_at = |n: usize| -> hexo_dataset::convert::StageFactory {
+        Box::new(move |_| Ok(Box::new(FailAt(n))))
+    };
+    for (case, failing_front, threaded) in [
+        ("front", true, true),
+        ("later-threaded", false, true),
+        ("later-inline", false, false),
+    ] {
         let mut pipeline = Pipeline::default();
-        let fail: hexo_dataset::convert::StageFactory = Box::new(|_| Ok(Box::new(FailAt(40))));
-        if front {
-            pipeline.calibrate = fail;
+        if failing_front {
+            pipeline.calibrate = fail_at(40);
         } else {
-            pipeline.commands = fail;
+            pipeline.commands = fail_at(40);
+            if threaded {
+                pipeline.calibrate = fail_at(usize::MAX);
+            }
         }
-        let out = dir.path().join(format!("ds_{front}"));
+        let out = dir.path().join(format!("ds_{case}"));
         let err = convert(
             std::slice::from_ref(&rec),
             &out,
@@ -618,7 +629,7 @@ fn a_failing_stage_on_either_thread_stops_the_conversion_with_its_error() {
         .map(|_| ())
         .expect_err("the stage fails");
         let msg = err.to_string();
-        assert!(msg.contains("planned failure"), "{msg}");
+        assert!(msg.contains("planned failure"), "{case}: {msg}");
     }
 }
 

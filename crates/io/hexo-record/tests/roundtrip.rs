@@ -311,23 +311,38 @@ fn scans_are_written_in_chunks_of_their_own_and_skipped_unread() {
     assert_eq!(errors, 1);
 }
 
-#[test]
-fn skipping_on_a_truncated_file_reads_up_to_the_same_damage() {
-    let dir = tempfile::tempdir().unwrap();
+/// A small-chunk recording and a copy cut at two thirds: (recording, its records, the cut
+/// copy, the recording's length in bytes).
+fn write_and_cut(
+    dir: &std::path::Path,
+) -> (std::path::PathBuf, Vec<Record>, std::path::PathBuf, usize) {
     let opts = WriterOptions {
         chunk_size: 16 << 10,
         flush_interval_s: 0.2,
         ..Default::default()
     };
-    let (path, _) = write_file(dir.path(), &opts);
+    let (path, expected) = write_file(dir, &opts);
     let bytes = std::fs::read(&path).unwrap();
-    let cut_path = dir.path().join("cut.mcap");
+    let cut_path = dir.join("cut.mcap");
     std::fs::write(&cut_path, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    (path, expected, cut_path, bytes.len())
+}
+
+/// A reader of `path`, skipping the LiDAR topics when `skip`.
+fn open_skipping(path: &std::path::Path, skip: bool) -> RecordingReader {
+    let mut r = RecordingReader::open(path).unwrap();
+    if skip {
+        r.skip_topics(&["/livox/lidar", "/livox/imu"]);
+    }
+    r
+}
+
+#[test]
+fn skipping_on_a_truncated_file_reads_up_to_the_same_damage() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, _, cut_path, _) = write_and_cut(dir.path());
     let read = |skip: bool| {
-        let mut r = RecordingReader::open(&cut_path).unwrap();
-        if skip {
-            r.skip_topics(&["/livox/lidar", "/livox/imu"]);
-        }
+        let r = open_skipping(&cut_path, skip);
         let mut got = Vec::new();
         let mut damage = None;
         for e in r {
@@ -366,37 +381,22 @@ fn drain(
 #[test]
 fn read_ahead_yields_what_the_reader_yields_up_to_the_same_damage() {
     let dir = tempfile::tempdir().unwrap();
-    let opts = WriterOptions {
-        chunk_size: 16 << 10,
-        flush_interval_s: 0.2,
-        ..Default::default()
-    };
-    let (path, expected) = write_file(dir.path(), &opts);
-    let bytes = std::fs::read(&path).unwrap();
-    let cut_path = dir.path().join("cut.mcap");
-    std::fs::write(&cut_path, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let (path, expected, cut_path, len) = write_and_cut(dir.path());
     for (file, skip) in [
         (&path, false),
         (&path, true),
         (&cut_path, false),
         (&cut_path, true),
     ] {
-        let open = || {
-            let mut r = RecordingReader::open(file).unwrap();
-            if skip {
-                r.skip_topics(&["/livox/lidar", "/livox/imu"]);
-            }
-            r
-        };
-        let direct = drain(open());
-        let mut ahead = hexo_record::ReadAhead::new(open()).unwrap();
+        let direct = drain(open_skipping(file, skip));
+        let mut ahead = hexo_record::ReadAhead::new(open_skipping(file, skip)).unwrap();
         let threaded = drain(ahead.by_ref());
         assert!(direct == threaded, "{} (skip {skip})", file.display());
         assert_eq!(file == &cut_path, threaded.1.is_some());
         if file == &path && !skip {
             assert_eq!(threaded.0.len(), expected.len());
         }
-        assert!(ahead.position() > 0 && ahead.position() <= bytes.len() as u64);
+        assert!(ahead.position() > 0 && ahead.position() <= len as u64);
     }
     // A consumer that stops early: dropping the reader ends its thread (the test would hang
     // otherwise).
