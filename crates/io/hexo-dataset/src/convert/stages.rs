@@ -276,8 +276,8 @@ impl ExoSetup {
         let bad = |what: String| stage_err("calibrate", Time::ZERO, format!("{where_}: {what}"));
         let extra: ExoExtra = serde_json::from_value(v.clone()).map_err(|e| bad(e.to_string()))?;
         let model = match &extra.model_toml {
-            Some(t) => ExoModel::from_toml_str(t, &format!("{where_}.model_toml")),
-            None => ExoModel::default_model(),
+            Some(t) => exo_model_of(t, &format!("{where_}.model_toml")),
+            None => exo_model_of(hexo_exo::model::DEFAULT_EXO_TOML, "<embedded default_exo.toml>"),
         }
         .map_err(|e| bad(e.to_string()))?;
         let calibration = extra
@@ -297,6 +297,24 @@ impl ExoSetup {
             decoder: extra.decoder.unwrap_or_default(),
         }))
     }
+}
+
+/// The exoskeleton model of `text` (TOML), parsed once per process for the last distinct text:
+/// both exoskeleton stages of every recording read the model the recording carries, and
+/// parsing it took ~0.3 ms each time, 2 % of a conversion. Errors are not kept.
+fn exo_model_of(text: &str, origin: &str) -> Result<ExoModel, hexo_exo::ExoError> {
+    static LAST: std::sync::Mutex<Option<(String, ExoModel)>> = std::sync::Mutex::new(None);
+    if let Ok(last) = LAST.lock()
+        && let Some((t, model)) = last.as_ref()
+        && t == text
+    {
+        return Ok(model.clone());
+    }
+    let model = ExoModel::from_toml_str(text, origin)?;
+    if let Ok(mut last) = LAST.lock() {
+        *last = Some((text.to_owned(), model.clone()));
+    }
+    Ok(model)
 }
 
 /// A recorded exoskeleton frame → the device frame hexo-exo decodes (raw angles back to counts
@@ -752,5 +770,30 @@ impl Stage for OdometryStage {
             );
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+
+    #[test]
+    fn the_model_cache_gives_the_model_of_the_text_it_is_given() {
+        let a = hexo_exo::model::DEFAULT_EXO_TOML;
+        let b = a.replacen("xyz = [0.0, 0.0, -0.1845]", "xyz = [0.0, 0.0, -0.1900]", 1);
+        assert_ne!(a, b);
+        let (model_a, model_b) = (
+            ExoModel::from_toml_str(a, "a").unwrap(),
+            ExoModel::from_toml_str(&b, "b").unwrap(),
+        );
+        assert_ne!(model_a, model_b);
+        for (text, model) in [(a, &model_a), (&b, &model_b), (a, &model_a), (a, &model_a)] {
+            assert_eq!(&exo_model_of(text, "t").unwrap(), model);
+        }
+        let err = exo_model_of("arms = 3", "broken.toml").unwrap_err();
+        assert!(err.to_string().contains("broken.toml"), "{err}");
+        assert_eq!(exo_model_of(a, "t").unwrap(), model_a);
     }
 }
