@@ -58,7 +58,7 @@ pub struct ConvertArgs {
     /// Video codec (LeRobot's default is AV1).
     #[arg(long, value_enum, default_value = "av1")]
     codec: CodecArg,
-    /// Encoder preset (SVT-AV1 0-13, default 10; x264 name, default veryfast).
+    /// Encoder preset (SVT-AV1 0-13, default 12 as LeRobot's; x264 name, default veryfast).
     #[arg(long)]
     preset: Option<String>,
     /// Where the poses behind the base commands come from.

@@ -1,5 +1,5 @@
 //! Camera streams → mp4 with LeRobot's conventions (`video_utils.encode_video_frames`): AV1 via
-//! SVT-AV1 (`libsvtav1`), `yuv420p`, GOP 2, CRF 30, constant frame rate, presentation times
+//! SVT-AV1 (`libsvtav1`) at preset 12, `yuv420p`, GOP 2, CRF 30, constant frame rate, presentation times
 //! `frame_index / fps` from 0. The JPEG frames are piped to an `ffmpeg` process (installed by
 //! `scripts/setup.d/50-ffmpeg.sh`), which decodes and encodes on its own threads, so the three
 //! cameras encode in parallel with the rest of the conversion.
@@ -42,7 +42,9 @@ pub struct VideoOptions {
     pub crf: u32,
     /// Group of pictures (default: 2, LeRobot's, for fast random access).
     pub gop: u32,
-    /// Encoder speed preset: SVT-AV1 0–13 (default: 10) / x264 name for h264 (`veryfast`).
+    /// Encoder speed preset: SVT-AV1 0–13 (default: 12, LeRobot's `_get_codec_options`) / x264
+    /// name for h264 (default: `veryfast`; LeRobot leaves x264 at `medium`, which made 4 % smaller
+    /// files of the wearer's head camera at 1.5× the encoding time).
     pub preset: Option<String>,
     /// The ffmpeg executable (default: `ffmpeg` on PATH).
     pub ffmpeg: String,
@@ -91,7 +93,7 @@ impl VideoEncoder {
             ]);
         match options.codec {
             Codec::Av1 => {
-                let preset = options.preset.clone().unwrap_or_else(|| "10".to_owned());
+                let preset = options.preset.clone().unwrap_or_else(|| "12".to_owned());
                 cmd.args([
                     "-c:v",
                     "libsvtav1",
