@@ -14,6 +14,11 @@ mod cmd_sim_lidar;
 
 use clap::{Parser, Subcommand};
 
+/// mimalloc: conversion hands records from thread to thread (allocated by the reader, freed by
+/// the converting thread), which glibc's malloc served 10-20 % slower.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[derive(Parser)]
 #[command(
     name = "hexo",

@@ -8,7 +8,7 @@
 //!   200 Hz, with the online odometry's poses recorded, so conversion skips decoding the
 //!   scans), as recording-seconds per wall-second (× real time), median of 5 runs;
 //! - throughput with three 30 fps cameras at the simulator's recorded 320 × 240 and at the
-//!   D455's 640 × 480, for AV1 (LeRobot's default; presets 10 and 12) and H.264 (veryfast,
+//!   D455's 640 × 480, for AV1 (LeRobot's default; presets 12 and 10) and H.264 (veryfast,
 //!   ultrafast), median of 3 runs at 320 × 240, one at 640 × 480;
 //! - peak resident memory of a conversion of a 15 s and a 60 s recording (child processes),
 //!   which must stay flat with length.
@@ -21,6 +21,10 @@ use hexo_dataset::Format;
 use hexo_dataset::convert::{ConvertOptions, NoProgress, Pipeline, convert};
 use hexo_dataset::video::Codec;
 use hexo_record::{TestPatternConfig, TestPatternSource, WriterOptions, record};
+
+/// The `hexo` binary's allocator, so the figures are the command's.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn make(
     dir: &Path,
@@ -141,8 +145,8 @@ fn main() {
         );
         let v3 = ConvertOptions::default();
         for (name, codec, preset) in [
-            ("av1 preset 10 (default)", Codec::Av1, None),
-            ("av1 preset 12", Codec::Av1, Some("12")),
+            ("av1 preset 12 (default)", Codec::Av1, None),
+            ("av1 preset 10", Codec::Av1, Some("10")),
             ("h264 veryfast", Codec::H264, None),
             ("h264 ultrafast", Codec::H264, Some("ultrafast")),
         ] {

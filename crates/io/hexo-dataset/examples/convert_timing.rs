@@ -1,7 +1,7 @@
 //! Times `convert` on one recording, for profiling (`perf record`):
 //! `convert_timing make-exo|make-video|make-teleop FILE SECONDS` writes an exoskeleton-shaped test pattern
 //! (no cameras) or a teleoperation-shaped one with three 320 × 240 cameras;
-//! (env `CODEC=h264|av1`, `PRESET=…` pick the video encoder)
+//! (env `CODEC=h264|av1`, `PRESET=…`, `THREADS=…` pick the video encoder)
 //! `convert_timing FILE OUT REPEATS` converts FILE into OUT (LeRobot v3) REPEATS times.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // a measurement tool
 
@@ -10,6 +10,10 @@ use std::time::Instant;
 
 use hexo_dataset::convert::{ConvertOptions, NoProgress, Pipeline, convert};
 use hexo_record::{TestPatternConfig, TestPatternSource, WriterOptions, record};
+
+/// The `hexo` binary's allocator, so the timings are the command's.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
@@ -53,6 +57,9 @@ fn main() {
             };
         }
         o.writer.video.preset = std::env::var("PRESET").ok();
+        if let Ok(t) = std::env::var("THREADS") {
+            o.writer.video.threads = t.parse().unwrap();
+        }
         let r = convert(
             std::slice::from_ref(&rec),
             &out,
