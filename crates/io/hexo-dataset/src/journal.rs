@@ -6,11 +6,12 @@
 //! DIR/meta/hexo/episodes/NNNNNN.json   one per committed episode: its key, task, source,
 //!                               length, statistics and files (the commit point)
 //! ```
-//! Committing episode *n*: its files are complete in the staging folder → renamed to their final
-//! places → `episodes/n.json` is written to a temporary name, synced and renamed (the commit
-//! point) → the format's own metadata (info.json, episodes, tasks, stats) is rewritten, each file
-//! through a temporary name and a rename, from the journal alone. The journal and the episode
-//! files are synced before their renames; the metadata files, derived from the journal, are
+//! Committing episode *n*: its files are complete in the staging folder and `episodes/n.json`
+//! is written under a temporary name → all of them are synced at once → the files are renamed
+//! to their final places → `episodes/n.json` is renamed (the commit point) → the format's own
+//! metadata (info.json, episodes, tasks, stats) is rewritten, each file through a temporary name
+//! and a rename, from the journal alone. The journal and the episode files are synced before
+//! their renames; the metadata files, derived from the journal, are
 //! synced once when the writer finishes (after a power loss in between, the next open writes
 //! them again). A writer killed at any point leaves either a
 //! committed episode or files of an uncommitted one, which the next open deletes; metadata is
@@ -116,21 +117,25 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
 /// Writes `bytes` to a temporary file beside `path` (synced first when `sync`), then renames it
 /// over `path`: readers see the old file or the new one, never a part.
 fn replace(path: &Path, bytes: &[u8], sync: bool) -> Result<(), DatasetError> {
+    let tmp = write_temporary(path, bytes, sync)?;
+    fs::rename(&tmp, path).map_err(io(path))?;
+    Ok(())
+}
+
+/// Writes `bytes` to the temporary file beside `path` (synced when `sync`) and returns its path.
+fn write_temporary(path: &Path, bytes: &[u8], sync: bool) -> Result<PathBuf, DatasetError> {
     let parent = path.parent().unwrap_or(Path::new("."));
     fs::create_dir_all(parent).map_err(io(parent))?;
     let tmp = parent.join(format!(
         ".{}.tmp",
         path.file_name().and_then(|n| n.to_str()).unwrap_or("file")
     ));
-    {
-        let mut f = fs::File::create(&tmp).map_err(io(&tmp))?;
-        f.write_all(bytes).map_err(io(&tmp))?;
-        if sync {
-            f.sync_all().map_err(io(&tmp))?;
-        }
+    let mut f = fs::File::create(&tmp).map_err(io(&tmp))?;
+    f.write_all(bytes).map_err(io(&tmp))?;
+    if sync {
+        f.sync_all().map_err(io(&tmp))?;
     }
-    fs::rename(&tmp, path).map_err(io(path))?;
-    Ok(())
+    Ok(tmp)
 }
 
 /// Writes `bytes` to `path` through a temporary file, synced, and a rename: durable once it
@@ -170,18 +175,28 @@ pub fn sync_files(paths: &[PathBuf]) -> Result<(), DatasetError> {
             dirs.push(d);
         }
     }
+    let files: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
+    sync_concurrently(&files, &dirs)
+}
+
+/// Syncs `files` and `folders`, all at once (one thread each; inline for a single one).
+fn sync_concurrently(files: &[&Path], folders: &[&Path]) -> Result<(), DatasetError> {
+    let sync_file = |p: &Path| fs::File::open(p).and_then(|f| f.sync_all()).map_err(io(p));
+    // Syncing a folder is how POSIX makes a rename durable; a file system that refuses to open
+    // folders for it loses nothing the file syncs did not already promise.
+    let sync_folder = |d: &Path| match fs::File::open(d) {
+        Ok(f) => f.sync_all().map_err(io(d)),
+        Err(_) => Ok(()),
+    };
+    match (files, folders) {
+        ([], []) => return Ok(()),
+        ([f], []) => return sync_file(f),
+        ([], [d]) => return sync_folder(d),
+        _ => {}
+    }
     std::thread::scope(|scope| {
-        let files = paths.iter().map(|p| {
-            scope.spawn(move || fs::File::open(p).and_then(|f| f.sync_all()).map_err(io(p)))
-        });
-        // Syncing a folder is how POSIX makes a rename durable; a file system that refuses to
-        // open folders for it loses nothing the file syncs did not already promise.
-        let folders = dirs.iter().map(|&d| {
-            scope.spawn(move || match fs::File::open(d) {
-                Ok(f) => f.sync_all().map_err(io(d)),
-                Err(_) => Ok(()),
-            })
-        });
+        let files = files.iter().map(|&p| scope.spawn(move || sync_file(p)));
+        let folders = folders.iter().map(|&d| scope.spawn(move || sync_folder(d)));
         let handles: Vec<_> = files.chain(folders).collect();
         let mut result = Ok(());
         for h in handles {
@@ -368,23 +383,32 @@ impl Journal {
         self.root.join(".hexo-staging")
     }
 
-    /// A fresh staging folder for the next episode.
+    /// An empty staging folder for the next episode (one folder, reused: a commit moves its
+    /// files out, and removing and creating a folder per episode cost 0.3 ms).
     ///
     /// # Errors
     /// [`DatasetError::Io`].
     pub fn staging_dir(&self) -> Result<PathBuf, DatasetError> {
-        let d = self
-            .staging_root()
-            .join(format!("episode_{:06}", self.next_index()));
-        if d.exists() {
-            fs::remove_dir_all(&d).map_err(io(&d))?;
+        let d = self.staging_root().join("episode");
+        match fs::read_dir(&d) {
+            Ok(entries) => {
+                for entry in entries {
+                    let p = entry.map_err(io(&d))?.path();
+                    if p.is_dir() {
+                        fs::remove_dir_all(&p).map_err(io(&p))?;
+                    } else {
+                        fs::remove_file(&p).map_err(io(&p))?;
+                    }
+                }
+            }
+            Err(_) => fs::create_dir_all(&d).map_err(io(&d))?,
         }
-        fs::create_dir_all(&d).map_err(io(&d))?;
         Ok(d)
     }
 
     /// Commits an episode: moves `(staged, final relative path)` files into place, then writes
-    /// the episode record (the commit point).
+    /// the episode record (the commit point). The staged files and the record are synced
+    /// together, before any rename; the record's rename comes last.
     ///
     /// # Errors
     /// [`DatasetError::Io`].
@@ -395,15 +419,6 @@ impl Journal {
     ) -> Result<(), DatasetError> {
         record.index = self.next_index();
         record.files = moves.iter().map(|(_, rel)| rel.clone()).collect();
-        for (staged, rel) in moves {
-            let dest = self.root.join(rel);
-            let parent = dest.parent().unwrap_or(&self.root).to_owned();
-            fs::create_dir_all(&parent).map_err(io(&parent))?;
-            fs::File::open(staged)
-                .and_then(|f| f.sync_all())
-                .map_err(io(staged))?;
-            fs::rename(staged, &dest).map_err(io(&dest))?;
-        }
         let path = self
             .root
             .join(format!("meta/hexo/episodes/{:06}.json", record.index));
@@ -411,7 +426,17 @@ impl Journal {
             path: path.clone(),
             source,
         })?;
-        write_atomic(&path, &bytes)?;
+        let entry = write_temporary(&path, &bytes, false)?;
+        let mut synced: Vec<&Path> = moves.iter().map(|(staged, _)| staged.as_path()).collect();
+        synced.push(&entry);
+        sync_concurrently(&synced, &[])?;
+        for (staged, rel) in moves {
+            let dest = self.root.join(rel);
+            let parent = dest.parent().unwrap_or(&self.root).to_owned();
+            fs::create_dir_all(&parent).map_err(io(&parent))?;
+            fs::rename(staged, &dest).map_err(io(&dest))?;
+        }
+        fs::rename(&entry, &path).map_err(io(&path))?;
         self.episodes.push(record);
         Ok(())
     }

@@ -428,7 +428,6 @@ impl DatasetWriter {
             files: vec![],
         };
         self.journal.commit(record, &moves)?;
-        let _ = std::fs::remove_dir_all(&cur.staging);
         self.added += 1;
         self.meta_current = false;
         self.write_metadata()?;
