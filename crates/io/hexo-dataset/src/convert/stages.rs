@@ -67,9 +67,10 @@ pub fn calibrate(ctx: &StageContext<'_>) -> Result<Box<dyn Stage>, DatasetError>
 }
 
 /// **retarget**: calibrated exoskeleton frames → `Record::JointTargets` (41 values, hexo-robot
-/// order, one per frame, same stamp), with `flags::RETARGET_CLAMPED` / `IK_NOT_CONVERGED` /
-/// the decoder's held-input flags; the G1 arm IK on the downloaded G1 model. Recordings
-/// without `extra["exo"]` pass through.
+/// order, one per frame, same stamp), with the frame's flags and `flags::RETARGET_CLAMPED` /
+/// `IK_NOT_CONVERGED` / the decoder's held-input flags; the G1 arm IK on the downloaded G1
+/// model. The exoskeleton frames end here (later stages get their targets). Recordings without
+/// `extra["exo"]` pass through.
 ///
 /// # Errors
 /// [`DatasetError::Stage`] when the G1 model is not installed or the configuration is bad.
@@ -277,7 +278,10 @@ impl ExoSetup {
         let extra: ExoExtra = serde_json::from_value(v.clone()).map_err(|e| bad(e.to_string()))?;
         let model = match &extra.model_toml {
             Some(t) => exo_model_of(t, &format!("{where_}.model_toml")),
-            None => exo_model_of(hexo_exo::model::DEFAULT_EXO_TOML, "<embedded default_exo.toml>"),
+            None => exo_model_of(
+                hexo_exo::model::DEFAULT_EXO_TOML,
+                "<embedded default_exo.toml>",
+            ),
         }
         .map_err(|e| bad(e.to_string()))?;
         let calibration = extra
@@ -656,13 +660,13 @@ impl Stage for RetargetStage {
                     .decode(&frame)
                     .map_err(|e| stage_err("retarget", f.stamp, e.to_string()))?;
                 let (targets, diag) = self.retargeter.step(&state);
-                let bits = f.flags | retarget_flags(&diag);
-                let stamp = f.stamp;
-                out.push(Record::Exo(f));
+                // The frame ends here: its flags go on in the targets', and no later stage
+                // reads exoskeleton frames (handing each on to the converting thread cost more
+                // than the rest of its way there).
                 out.push(Record::JointTargets(JointTargets {
-                    stamp,
+                    stamp: f.stamp,
                     position: targets.active().to_vec(),
-                    flags: bits,
+                    flags: f.flags | retarget_flags(&diag),
                 }));
             }
             Record::JointTargets(t) => {
