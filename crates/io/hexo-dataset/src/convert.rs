@@ -8,9 +8,9 @@
 //! Each stage is a [`Stage`] trait object built per recording by a [`StageFactory`] of the
 //! [`Pipeline`]; [`stages`] holds the one function per stage that builds today's default.
 //! Records flow in time order; a stage may emit new records (the retarget stage turns
-//! `/exo/frame` into `/robot/joint_targets`, odometry turns `/livox/*` into `/odometry/pose`,
-//! commands turns poses into `/robot/base_command`) and may delay them by less than
-//! [`ConvertOptions::max_latency_s`].
+//! `/exo/frame` into `/robot/joint_targets`, which carry the frames' flags on; odometry turns
+//! `/livox/*` into `/odometry/pose`, commands turns poses into `/robot/base_command`) and may
+//! delay them by less than [`ConvertOptions::max_latency_s`].
 //!
 //! When calibrate or retarget has work (an exoskeleton recording), three threads share it: the
 //! reader ([`hexo_record::ReadAhead`]), those two stages and the calling thread (the other
@@ -27,7 +27,8 @@
 //! - action: the joint targets interpolated at `t_k` (waist, arms, hands; see
 //!   [`crate::layout`]), then the base command interpolated at `t_k`;
 //! - images: per camera the latest image at or before `t_k` (never one from the future);
-//! - flags: OR of the targets' and exoskeleton frames' flags over `(t_k − 1/fps, t_k]`.
+//! - flags: OR of the targets' flags (and of exoskeleton frames that reach it) over
+//!   `(t_k − 1/fps, t_k]`.
 //!
 //! A recording without episode events is one episode, with [`ConvertOptions::task`] as its task.
 //! An episode still open when the recording ends (cut by a crash) is dropped and reported; a
@@ -705,6 +706,7 @@ fn run_front(
     let mut records = Vec::new();
     let mut marks = Vec::new();
     let mut weight = 0;
+    let mut sent = 0;
     let mut stopped = None;
     // Latest entry time (the stamp of what the stages flush at the end).
     let mut last = Time::ZERO;
@@ -727,8 +729,9 @@ fn run_front(
         let out = &mut bufs[front.len()];
         marks.push((e.log_time, out.len()));
         records.append(out);
-        if weight >= hexo_record::BATCH_WEIGHT {
+        if weight >= hexo_record::batch_weight_limit(sent) {
             weight = 0;
+            sent += 1;
             let batch = FrontMsg::Batch {
                 records: std::mem::take(&mut records),
                 marks: std::mem::take(&mut marks),

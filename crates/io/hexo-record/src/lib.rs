@@ -54,7 +54,7 @@ pub use msg::{
     Calibration, Camera, CameraImage, CameraInfo, DataSource, EpisodeEvent, EpisodeEventKind,
     ExoArm, ExoFrame, JointTargets, Record, RecordingInfo, flags, topics,
 };
-pub use read_ahead::{BATCH_WEIGHT, ReadAhead, record_weight};
+pub use read_ahead::{BATCH_WEIGHT, ReadAhead, batch_weight_limit, record_weight};
 pub use reader::{Entry, RecordingReader};
 pub use source::{
     ReplaySource, Source, SourceError, Tap, Tapped, TestPatternConfig, TestPatternSource, record,

@@ -20,6 +20,15 @@ pub const QUEUED_BATCHES: usize = 4;
 /// Weight of a batch at which it is sent: 256 small records, or two LiDAR scans, or 16 images.
 pub const BATCH_WEIGHT: usize = 256;
 
+/// The weight at which the `n`-th batch (from 0) of a stream is sent: 16, 32, 64, … up to
+/// [`BATCH_WEIGHT`]. The small first batches let the consumer start at once instead of after a
+/// whole batch has been read (1 ms of a 12 s exoskeleton recording's ~7 ms conversion); later
+/// ones are big, so the hand-offs stay few.
+#[must_use]
+pub fn batch_weight_limit(n: usize) -> usize {
+    (16usize << n.min(16)).min(BATCH_WEIGHT)
+}
+
 /// A record's weight for batching across threads: 1 for small records, more for scans and
 /// images, so a batch of [`BATCH_WEIGHT`] stays small in memory.
 #[must_use]
@@ -77,12 +86,13 @@ impl ReadAhead {
 fn produce(mut reader: RecordingReader, tx: &SyncSender<Batch>) {
     let mut entries = Vec::new();
     let mut w = 0;
+    let mut sent = 0;
     while let Some(e) = reader.next() {
         w += e
             .as_ref()
             .map_or(BATCH_WEIGHT, |e| record_weight(&e.record));
         entries.push(e);
-        if w >= BATCH_WEIGHT {
+        if w >= batch_weight_limit(sent) {
             let batch = Batch {
                 entries: std::mem::take(&mut entries),
                 position: reader.position(),
@@ -91,6 +101,7 @@ fn produce(mut reader: RecordingReader, tx: &SyncSender<Batch>) {
                 return; // the consumer stopped
             }
             w = 0;
+            sent += 1;
         }
     }
     let _ = tx.send(Batch {

@@ -406,6 +406,16 @@ fn read_ahead_yields_what_the_reader_yields_up_to_the_same_damage() {
 }
 
 #[test]
+fn batches_grow_from_small_to_the_full_weight_and_stay_there() {
+    use hexo_record::{BATCH_WEIGHT, batch_weight_limit};
+    let limits: Vec<usize> = (0..64).map(batch_weight_limit).collect();
+    assert_eq!(limits[0], 16);
+    assert!(limits.windows(2).all(|w| w[1] == (2 * w[0]).min(BATCH_WEIGHT)));
+    assert_eq!(*limits.last().unwrap(), BATCH_WEIGHT);
+    assert_eq!(batch_weight_limit(usize::MAX), BATCH_WEIGHT);
+}
+
+#[test]
 fn summary_counts_match_a_full_read_and_are_absent_without_a_summary() {
     let dir = tempfile::tempdir().unwrap();
     let (path, _) = write_file(dir.path(), &WriterOptions::default());
