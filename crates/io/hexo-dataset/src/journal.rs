@@ -179,26 +179,26 @@ pub fn sync_files(paths: &[PathBuf]) -> Result<(), DatasetError> {
     sync_concurrently(&files, &dirs)
 }
 
-/// Syncs `files` and `folders`, all at once (one thread each; inline for a single one).
+/// Syncs `files` and `folders`, all at once: the first on this thread, each other one on a
+/// thread of its own.
 fn sync_concurrently(files: &[&Path], folders: &[&Path]) -> Result<(), DatasetError> {
-    let sync_file = |p: &Path| fs::File::open(p).and_then(|f| f.sync_all()).map_err(io(p));
     // Syncing a folder is how POSIX makes a rename durable; a file system that refuses to open
     // folders for it loses nothing the file syncs did not already promise.
-    let sync_folder = |d: &Path| match fs::File::open(d) {
-        Ok(f) => f.sync_all().map_err(io(d)),
-        Err(_) => Ok(()),
+    let sync = |(p, folder): (&Path, bool)| match fs::File::open(p) {
+        Ok(f) => f.sync_all().map_err(io(p)),
+        Err(_) if folder => Ok(()),
+        Err(e) => Err(io(p)(e)),
     };
-    match (files, folders) {
-        ([], []) => return Ok(()),
-        ([f], []) => return sync_file(f),
-        ([], [d]) => return sync_folder(d),
-        _ => {}
-    }
+    let mut all = files
+        .iter()
+        .map(|&p| (p, false))
+        .chain(folders.iter().map(|&d| (d, true)));
+    let Some(first) = all.next() else {
+        return Ok(());
+    };
     std::thread::scope(|scope| {
-        let files = files.iter().map(|&p| scope.spawn(move || sync_file(p)));
-        let folders = folders.iter().map(|&d| scope.spawn(move || sync_folder(d)));
-        let handles: Vec<_> = files.chain(folders).collect();
-        let mut result = Ok(());
+        let handles: Vec<_> = all.map(|job| scope.spawn(move || sync(job))).collect();
+        let mut result = sync(first);
         for h in handles {
             let r = h.join().unwrap_or_else(|_| {
                 Err(DatasetError::Io {
