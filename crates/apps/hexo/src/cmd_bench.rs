@@ -45,9 +45,10 @@ enum What {
         #[arg(long, default_value_t = 3)]
         repeats: usize,
     },
-    /// Conversion throughput on the simulated wearer's own recordings (no cameras; retargeting
-    /// included): `hexo convert` with the recorded online poses, against reading the same files
-    /// alone (the floor) and converting with `--odometry rerun`, in one run, interleaved.
+    /// Conversion throughput on the simulated wearer's own recordings (retargeting included):
+    /// `hexo convert` with the recorded online poses, against reading the same files alone (the
+    /// floor) and converting with `--odometry rerun`, in one run, interleaved; with `--cameras`,
+    /// conversion with video in each codec.
     Convert {
         /// Task recorded.
         #[arg(long, default_value = "walk_place_toy")]
@@ -58,9 +59,14 @@ enum What {
         /// Seed of the recordings.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Runs of each variant (the median is reported; `--odometry rerun` runs 3 times).
+        /// Runs of each variant (the median is reported; `--odometry rerun` runs 3 times, each
+        /// video codec a third as often).
         #[arg(long, default_value_t = 9)]
         runs: usize,
+        /// Record the three cameras (320 × 240, 30 fps) and time conversion with video: H.264
+        /// (x264 veryfast) and AV1 (SVT-AV1 preset 12, the default), against reading alone.
+        #[arg(long)]
+        cameras: bool,
     },
 }
 
@@ -86,18 +92,31 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             episodes,
             seed,
             runs,
-        } => bench_convert(task, episodes, seed, runs),
+            cameras,
+        } => bench_convert(task, episodes, seed, runs, cameras),
     }
 }
 
-fn bench_convert(task: &str, episodes: u32, seed: u64, runs: usize) -> anyhow::Result<()> {
+fn bench_convert(
+    task: &str,
+    episodes: u32,
+    seed: u64,
+    runs: usize,
+    cameras: bool,
+) -> anyhow::Result<()> {
     use hexo_dataset::convert::{
         ConvertOptions, NoProgress, OdometryMode, Pipeline, SKIPPABLE_TOPICS, convert,
     };
+    use hexo_dataset::video::Codec;
     let dir = std::env::temp_dir().join(format!("hexo-bench-convert-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let rec_dir = dir.join("recordings");
-    println!("recording {episodes} simulated {task} episodes (no cameras, online odometry) ...");
+    let what = if cameras {
+        "three 320 × 240 cameras at 30 fps"
+    } else {
+        "no cameras"
+    };
+    println!("recording {episodes} simulated {task} episodes ({what}, online odometry) ...");
     let eps = crate::cmd_sim_exo::record(&crate::cmd_sim_exo::RecordExoArgs {
         task: task.to_owned(),
         episodes,
@@ -106,24 +125,14 @@ fn bench_convert(task: &str, episodes: u32, seed: u64, runs: usize) -> anyhow::R
         config: None,
         width: None,
         height: None,
-        no_cameras: true,
+        no_cameras: !cameras,
         no_online_odometry: false,
     })?;
     let recordings: Vec<std::path::PathBuf> = eps.iter().map(|e| e.recording.clone()).collect();
-    let convert_once = |mode: OdometryMode, k: usize| -> anyhow::Result<(f64, f64)> {
+    let convert_once = |opts: &ConvertOptions, k: usize| -> anyhow::Result<(f64, f64)> {
         let out = dir.join(format!("ds_{k}"));
-        let opts = ConvertOptions {
-            odometry: mode,
-            ..Default::default()
-        };
         let t = Instant::now();
-        let r = convert(
-            &recordings,
-            &out,
-            &opts,
-            &Pipeline::default(),
-            &mut NoProgress,
-        )?;
+        let r = convert(&recordings, &out, opts, &Pipeline::default(), &mut NoProgress)?;
         let wall = t.elapsed().as_secs_f64();
         std::fs::remove_dir_all(&out).with_context(|| format!("removing {}", out.display()))?;
         Ok((wall, r.recordings.iter().map(|r| r.seconds).sum()))
@@ -139,41 +148,81 @@ fn bench_convert(task: &str, episodes: u32, seed: u64, runs: usize) -> anyhow::R
         }
         Ok(t.elapsed().as_secs_f64())
     };
-    let (mut conv, mut read) = (Vec::new(), Vec::new());
+    // The variants, each run interleaved with the others: (label, options, runs).
+    let with = |odometry: OdometryMode, codec: Codec| {
+        let mut o = ConvertOptions {
+            odometry,
+            ..Default::default()
+        };
+        o.writer.video.codec = codec;
+        o
+    };
+    let runs = runs.max(1);
+    let variants: Vec<(&str, ConvertOptions, usize)> = if cameras {
+        vec![
+            (
+                "convert, video H.264 (x264 veryfast)",
+                with(OdometryMode::Auto, Codec::H264),
+                runs.div_ceil(3),
+            ),
+            (
+                "convert, video AV1 (SVT-AV1 12, default)",
+                with(OdometryMode::Auto, Codec::Av1),
+                runs.div_ceil(3),
+            ),
+        ]
+    } else {
+        vec![
+            (
+                "convert (recorded online poses)",
+                with(OdometryMode::Auto, Codec::Av1),
+                runs,
+            ),
+            (
+                "convert --odometry rerun (3 runs)",
+                with(OdometryMode::Rerun, Codec::Av1),
+                3,
+            ),
+        ]
+    };
+    let mut times: Vec<Vec<f64>> = vec![Vec::new(); variants.len()];
+    let mut read = Vec::new();
     let mut rec_s = 0.0;
-    for k in 0..runs.max(1) {
-        let (w, s) = convert_once(OdometryMode::Auto, k)?;
-        conv.push(w);
-        rec_s = s;
+    let mut k = 0;
+    for round in 0..runs {
+        for (i, (_, opts, n)) in variants.iter().enumerate() {
+            if round < *n {
+                let (w, s) = convert_once(opts, k)?;
+                times[i].push(w);
+                rec_s = s;
+                k += 1;
+            }
+        }
         read.push(read_once()?);
     }
-    let mut rerun = Vec::new();
-    for k in 0..3 {
-        rerun.push(convert_once(OdometryMode::Rerun, runs + k)?.0);
-    }
     let _ = std::fs::remove_dir_all(&dir);
-    let (c, r, o) = (median(&mut conv), median(&mut read), median(&mut rerun));
+    let r = median(&mut read);
     println!(
-        "{} recordings, {rec_s:.1} s of episodes, medians of {} interleaved runs:",
-        recordings.len(),
-        conv.len()
+        "{} recordings, {rec_s:.1} s of episodes, medians of {runs} interleaved rounds:",
+        recordings.len()
     );
+    let mut first = None;
+    for ((label, _, _), t) in variants.iter().zip(&mut times) {
+        let c = median(t);
+        let ratio = first.map_or(String::new(), |f: f64| format!("   ratio {:.1}", c / f));
+        first.get_or_insert(c);
+        println!(
+            "  {label:<41} {:>8.1} ms   {:>6.0}× real time{ratio}",
+            c * 1e3,
+            rec_s / c
+        );
+    }
     println!(
-        "  convert (recorded online poses)   {:>8.1} ms   {:>6.0}× real time",
-        c * 1e3,
-        rec_s / c
-    );
-    println!(
-        "  reading alone (the floor)         {:>8.1} ms   {:>6.0}× real time   ratio {:.2}",
+        "  {:<41} {:>8.1} ms   {:>6.0}× real time   ratio {:.2}",
+        "reading alone (the floor)",
         r * 1e3,
         rec_s / r,
-        r / c
-    );
-    println!(
-        "  convert --odometry rerun (3 runs) {:>8.1} ms   {:>6.0}× real time   ratio {:.1}",
-        o * 1e3,
-        rec_s / o,
-        o / c
+        r / first.unwrap_or(r)
     );
     Ok(())
 }
