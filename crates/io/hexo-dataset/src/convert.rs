@@ -527,8 +527,22 @@ pub fn convert(
         }
     }
     let mut report = ConvertReport::default();
-    for path in recordings {
-        let r = convert_one(path, &mut writer, options, pipeline, progress)?;
+    // Each recording after the first is opened, and its reading started, once the one before
+    // has been read, while that one's last episode is committed. An error opening it is
+    // returned after that commit.
+    let open = |i: usize| {
+        recordings
+            .get(i)
+            .map(|p| open_recording(p, options, pipeline))
+    };
+    let mut next = open(0);
+    for i in 0..recordings.len() {
+        let opened = next
+            .take()
+            .unwrap_or_else(|| open_recording(&recordings[i], options, pipeline))?;
+        let r = convert_opened(opened, &mut writer, options, progress, &mut || {
+            next = open(i + 1);
+        })?;
         report.recordings.push(r);
     }
     let summary = writer.finish()?;
@@ -537,19 +551,36 @@ pub fn convert(
     Ok(report)
 }
 
-fn convert_one(
+/// A recording opened for conversion: its stages built and, when it has front stages, its
+/// reader and front stages already running on their threads (so the next recording reads ahead
+/// while the last episode of the one before is committed).
+struct Opened {
+    path: PathBuf,
+    file_len: u64,
+    info: RecordingInfo,
+    later: Vec<Box<dyn Stage>>,
+    front: Front,
+}
+
+/// Where an opened recording's records come from.
+enum Front {
+    /// Read and run on the converting thread (no front stages).
+    Inline(RecordingReader),
+    /// From the front-stages thread.
+    Threaded {
+        rx: std::sync::mpsc::Receiver<FrontMsg>,
+        worker: std::thread::JoinHandle<()>,
+    },
+}
+
+/// Opens `path`, builds its stages and, with front stages, starts its reader and front stages
+/// on threads of their own.
+fn open_recording(
     path: &Path,
-    writer: &mut DatasetWriter,
     options: &ConvertOptions,
     pipeline: &Pipeline,
-    progress: &mut dyn Progress,
-) -> Result<RecordingReport, DatasetError> {
-    let mut report = RecordingReport {
-        path: path.to_owned(),
-        ..Default::default()
-    };
+) -> Result<Opened, DatasetError> {
     let mut reader = RecordingReader::open(path)?;
-    progress.recording(path, reader.file_len());
     let info = reader
         .info()
         .cloned()
@@ -577,13 +608,61 @@ fn convert_one(
         .filter(|topic| !front.iter().chain(&later).any(|s| s.reads(topic)))
         .collect();
     reader.skip_topics(&unread);
-    let mut asm = Assembler::new(path, reader.file_len(), &info, writer.layout(), options);
+    let file_len = reader.file_len();
+    // With front stages, three threads: the reader (decompressing and decoding), the front
+    // stages and the converting one (the later stages, the assembler and the writer). Records
+    // cross in batches; at most a few batches wait between two threads. Without front stages
+    // all runs on the converting thread (a hand-off that saves no work costs more than it
+    // saves).
+    let front = if front.is_empty() {
+        Front::Inline(reader)
+    } else {
+        let reader = ReadAhead::new(reader)?;
+        let (tx, rx) = std::sync::mpsc::sync_channel(QUEUED_BATCHES);
+        let worker = std::thread::Builder::new()
+            .name("hexo-front-stages".to_owned())
+            .spawn(move || {
+                run_front(Entries::Ahead(reader), front, &mut |msg| {
+                    tx.send(msg).is_ok()
+                });
+            })
+            .map_err(io(path))?;
+        Front::Threaded { rx, worker }
+    };
+    Ok(Opened {
+        path: path.to_owned(),
+        file_len,
+        info,
+        later,
+        front,
+    })
+}
+
+/// Converts an opened recording; `read_all` is called once all its records have been read,
+/// before its last episode is committed.
+fn convert_opened(
+    opened: Opened,
+    writer: &mut DatasetWriter,
+    options: &ConvertOptions,
+    progress: &mut dyn Progress,
+    read_all: &mut dyn FnMut(),
+) -> Result<RecordingReport, DatasetError> {
+    let Opened {
+        path,
+        file_len,
+        info,
+        mut later,
+        front,
+    } = opened;
+    let path = path.as_path();
+    let mut report = RecordingReport {
+        path: path.to_owned(),
+        ..Default::default()
+    };
+    progress.recording(path, file_len);
+    let mut asm = Assembler::new(path, file_len, &info, writer.layout(), options);
     let mut first: Option<Time> = None;
     let mut last = Time::ZERO;
-    // With front stages, three threads: the reader (decompressing and decoding), the front
-    // stages and this one (the later stages, the assembler and the writer). Records cross in
-    // batches; at most a few batches wait between two threads. Without front stages all runs
-    // here (a hand-off that saves no work costs more than it saves).
     let mut bufs: Vec<Vec<Record>> = vec![Vec::new(); later.len() + 1];
     let mut handle = |msg: FrontMsg| -> Result<(), DatasetError> {
         match msg {
@@ -626,36 +705,28 @@ fn convert_one(
         }
         Ok(())
     };
-    if front.is_empty() {
-        // Nothing costly per record: reading on this thread is faster than handing records over
-        // (allocated on one thread, freed on another).
-        let mut failed = None;
-        run_front(
-            Entries::Inline(reader),
-            front,
-            &mut |msg| match handle(msg) {
-                Ok(()) => true,
-                Err(e) => {
-                    failed = Some(e);
-                    false
-                }
-            },
-        );
-        if let Some(e) = failed {
-            return Err(e);
+    match front {
+        Front::Inline(reader) => {
+            // Nothing costly per record: reading on this thread is faster than handing records
+            // over (allocated on one thread, freed on another).
+            let mut failed = None;
+            run_front(
+                Entries::Inline(reader),
+                Vec::new(),
+                &mut |msg| match handle(msg) {
+                    Ok(()) => true,
+                    Err(e) => {
+                        failed = Some(e);
+                        false
+                    }
+                },
+            );
+            if let Some(e) = failed {
+                return Err(e);
+            }
         }
-    } else {
-        let reader = ReadAhead::new(reader)?;
-        std::thread::scope(|scope| -> Result<(), DatasetError> {
-            let (tx, rx) = std::sync::mpsc::sync_channel(QUEUED_BATCHES);
-            let worker = std::thread::Builder::new()
-                .name("hexo-front-stages".to_owned())
-                .spawn_scoped(scope, move || {
-                    run_front(Entries::Ahead(reader), front, &mut |msg| {
-                        tx.send(msg).is_ok()
-                    });
-                })
-                .map_err(io(path))?;
+        Front::Threaded { rx, worker } => {
+            // On an error the receiver is dropped: the front thread stops at its next batch.
             for msg in rx {
                 handle(msg)?;
             }
@@ -663,9 +734,10 @@ fn convert_one(
                 stage: "front stages",
                 time: Time::ZERO,
                 reason: format!("{}: the thread panicked", path.display()),
-            })
-        })?;
+            })?;
+        }
     }
+    read_all();
     // The front stages' remains came last; then the later stages', in order.
     for r in flush(&mut later)? {
         asm.push(r, writer, &mut *progress, &mut report)?;

@@ -1,7 +1,9 @@
 //! Atomic, resumable episode commits, shared by every format.
 //!
 //! ```text
-//! DIR/.hexo-staging/            episode files being written (wiped when a writer opens DIR)
+//! DIR/.hexo-staging/SESSION/    episode files being written, in a folder of the writer's own
+//!                               (moved aside and removed when a writer opens DIR: encoders of
+//!                               a killed conversion may still be writing into it)
 //! DIR/meta/hexo/dataset.json    format, layout and the resolved conversion settings
 //! DIR/meta/hexo/episodes/NNNNNN.json   one per committed episode: its key, task, source,
 //!                               length, statistics and files (the commit point)
@@ -108,6 +110,9 @@ pub struct Journal {
     root: PathBuf,
     manifest: DatasetManifest,
     episodes: Vec<EpisodeRecord>,
+    /// This writer's own name under the staging folder (process id and start time), so an
+    /// encoder left running by a killed conversion never writes where this one does.
+    session: String,
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
@@ -294,15 +299,23 @@ impl Journal {
                 });
             }
         }
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos());
         let this = Self {
             root: root.to_owned(),
             manifest,
             episodes,
+            session: format!("{}-{nanos}", std::process::id()),
         };
         let staging = this.staging_root();
         if staging.exists() {
-            fs::remove_dir_all(&staging).map_err(io(&staging))?;
+            // The encoders of a killed conversion may still be writing there (each ends once it
+            // sees its input closed), so removing the folder could fail: it is moved aside.
+            let aside = root.join(format!("{OLD_STAGING_PREFIX}{}", this.session));
+            fs::rename(&staging, &aside).map_err(io(&staging))?;
         }
+        remove_old_staging(root);
         this.delete_uncommitted()?;
         Ok(this)
     }
@@ -383,13 +396,13 @@ impl Journal {
         self.root.join(".hexo-staging")
     }
 
-    /// An empty staging folder for the next episode (one folder, reused: a commit moves its
-    /// files out, and removing and creating a folder per episode cost 0.3 ms).
+    /// An empty staging folder for the next episode: this writer's own, reused (a commit moves
+    /// its files out, and removing and creating a folder per episode cost 0.3 ms).
     ///
     /// # Errors
     /// [`DatasetError::Io`].
     pub fn staging_dir(&self) -> Result<PathBuf, DatasetError> {
-        let d = self.staging_root().join("episode");
+        let d = self.staging_root().join(&self.session);
         match fs::read_dir(&d) {
             Ok(entries) => {
                 for entry in entries {
@@ -439,6 +452,27 @@ impl Journal {
         fs::rename(&entry, &path).map_err(io(&path))?;
         self.episodes.push(record);
         Ok(())
+    }
+}
+
+/// Name prefix of staging folders moved aside by [`Journal::open`].
+const OLD_STAGING_PREFIX: &str = ".hexo-staging-old-";
+
+/// Removes the staging folders that earlier opens moved aside, as far as it can: one that a
+/// killed conversion's encoder still writes to is left for the next open.
+pub(crate) fn remove_old_staging(root: &Path) {
+    let Ok(entries) = fs::read_dir(root) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        if entry
+            .file_name()
+            .to_str()
+            .is_some_and(|n| n.starts_with(OLD_STAGING_PREFIX))
+            && let Err(e) = fs::remove_dir_all(entry.path())
+        {
+            tracing::warn!("{} not removed yet: {e}", entry.path().display());
+        }
     }
 }
 

@@ -481,6 +481,7 @@ impl DatasetWriter {
         if staging.exists() {
             std::fs::remove_dir_all(&staging).map_err(io(&staging))?;
         }
+        crate::journal::remove_old_staging(self.journal.root());
         let eps = self.journal.episodes();
         Ok(DatasetSummary {
             episodes: eps.len(),
