@@ -60,6 +60,40 @@ fn child_convert() {
     );
 }
 
+/// The next recording is opened while the last episode of the one before is committed: a
+/// recording that cannot be opened stops the conversion only after the ones before it are in.
+#[test]
+fn a_recording_that_cannot_be_opened_fails_after_the_ones_before_are_committed() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = common::cfg(2, 0.5, 3);
+    cfg.cameras = false;
+    let good = common::make_recording(dir.path(), "good.mcap", cfg);
+    let bad = dir.path().join("bad.mcap");
+    std::fs::write(&bad, b"not a recording").unwrap();
+    let out = dir.path().join("ds");
+    let opts = common::options(Format::LeRobotV3);
+    let err = convert(
+        &[good.clone(), bad],
+        &out,
+        &opts,
+        &Pipeline::default(),
+        &mut NoProgress,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("bad.mcap"), "{err}");
+    assert_eq!(
+        records(&out).len(),
+        2,
+        "the first recording's episodes are committed"
+    );
+    let report = common::run(&[good], &out, &opts);
+    assert_eq!(report.episodes, 2);
+    assert_eq!(
+        report.recordings[0].skipped, 2,
+        "and skipped when run again"
+    );
+}
+
 /// Kill -9 a conversion at varied moments, rerun it, and compare with an uninterrupted one:
 /// same episodes, same values, no leftover or duplicated files.
 #[test]
