@@ -536,10 +536,10 @@ pub fn convert(
             .map(|p| open_recording(p, options, pipeline))
     };
     let mut next = open(0);
-    for i in 0..recordings.len() {
+    for (i, path) in recordings.iter().enumerate() {
         let opened = next
             .take()
-            .unwrap_or_else(|| open_recording(&recordings[i], options, pipeline))?;
+            .unwrap_or_else(|| open_recording(path, options, pipeline))?;
         let r = convert_opened(opened, &mut writer, options, progress, &mut || {
             next = open(i + 1);
         })?;
@@ -565,7 +565,7 @@ struct Opened {
 /// Where an opened recording's records come from.
 enum Front {
     /// Read and run on the converting thread (no front stages).
-    Inline(RecordingReader),
+    Inline(Box<RecordingReader>),
     /// From the front-stages thread.
     Threaded {
         rx: std::sync::mpsc::Receiver<FrontMsg>,
@@ -615,7 +615,7 @@ fn open_recording(
     // all runs on the converting thread (a hand-off that saves no work costs more than it
     // saves).
     let front = if front.is_empty() {
-        Front::Inline(reader)
+        Front::Inline(Box::new(reader))
     } else {
         let reader = ReadAhead::new(reader)?;
         let (tx, rx) = std::sync::mpsc::sync_channel(QUEUED_BATCHES);
@@ -711,7 +711,7 @@ fn convert_opened(
             // over (allocated on one thread, freed on another).
             let mut failed = None;
             run_front(
-                Entries::Inline(reader),
+                Entries::Inline(*reader),
                 Vec::new(),
                 &mut |msg| match handle(msg) {
                     Ok(()) => true,
