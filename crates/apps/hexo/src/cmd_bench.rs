@@ -132,7 +132,13 @@ fn bench_convert(
     let convert_once = |opts: &ConvertOptions, k: usize| -> anyhow::Result<(f64, f64)> {
         let out = dir.join(format!("ds_{k}"));
         let t = Instant::now();
-        let r = convert(&recordings, &out, opts, &Pipeline::default(), &mut NoProgress)?;
+        let r = convert(
+            &recordings,
+            &out,
+            opts,
+            &Pipeline::default(),
+            &mut NoProgress,
+        )?;
         let wall = t.elapsed().as_secs_f64();
         std::fs::remove_dir_all(&out).with_context(|| format!("removing {}", out.display()))?;
         Ok((wall, r.recordings.iter().map(|r| r.seconds).sum()))

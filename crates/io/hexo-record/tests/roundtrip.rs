@@ -410,7 +410,11 @@ fn batches_grow_from_small_to_the_full_weight_and_stay_there() {
     use hexo_record::{BATCH_WEIGHT, batch_weight_limit};
     let limits: Vec<usize> = (0..64).map(batch_weight_limit).collect();
     assert_eq!(limits[0], 16);
-    assert!(limits.windows(2).all(|w| w[1] == (2 * w[0]).min(BATCH_WEIGHT)));
+    assert!(
+        limits
+            .windows(2)
+            .all(|w| w[1] == (2 * w[0]).min(BATCH_WEIGHT))
+    );
     assert_eq!(*limits.last().unwrap(), BATCH_WEIGHT);
     assert_eq!(batch_weight_limit(usize::MAX), BATCH_WEIGHT);
 }
