@@ -13,11 +13,11 @@
 //! to their final places → `episodes/n.json` is renamed (the commit point) → the format's own
 //! metadata (info.json, episodes, tasks, stats) is rewritten, each file through a temporary name
 //! and a rename, from the journal alone. The journal and the episode files are synced before
-//! their renames; the metadata files, derived from the journal, are
-//! synced once when the writer finishes (after a power loss in between, the next open writes
-//! them again). A writer killed at any point leaves either a
-//! committed episode or files of an uncommitted one, which the next open deletes; metadata is
-//! always regenerated from the journal, so it never disagrees with the committed episodes.
+//! their renames; the metadata files, derived from the journal, are synced once when the writer
+//! finishes (after a power loss in between, the next open writes them again). A writer killed
+//! at any point leaves either a committed episode or files of an uncommitted one, which the
+//! next open deletes; metadata is always regenerated from the journal, so it never disagrees
+//! with the committed episodes.
 //! Episodes are identified by a key (recording file name, size and episode number), so a rerun
 //! skips what is committed: no duplicates.
 
