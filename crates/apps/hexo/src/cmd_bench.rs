@@ -185,7 +185,7 @@ fn bench_convert(
                 runs,
             ),
             (
-                "convert --odometry rerun (3 runs)",
+                "convert --odometry rerun",
                 with(OdometryMode::Rerun, Codec::Av1),
                 3,
             ),
@@ -214,17 +214,18 @@ fn bench_convert(
     );
     let mut first = None;
     for ((label, _, _), t) in variants.iter().zip(&mut times) {
+        let label = format!("{label} ({} runs)", t.len());
         let c = median(t);
         let ratio = first.map_or(String::new(), |f: f64| format!("   ratio {:.1}", c / f));
         first.get_or_insert(c);
         println!(
-            "  {label:<41} {:>8.1} ms   {:>6.0}× real time{ratio}",
+            "  {label:<50} {:>8.1} ms   {:>6.0}× real time{ratio}",
             c * 1e3,
             rec_s / c
         );
     }
     println!(
-        "  {:<41} {:>8.1} ms   {:>6.0}× real time   ratio {:.2}",
+        "  {:<50} {:>8.1} ms   {:>6.0}× real time   ratio {:.2}",
         "reading alone (the floor)",
         r * 1e3,
         rec_s / r,

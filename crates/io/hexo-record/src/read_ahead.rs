@@ -22,8 +22,9 @@ pub const BATCH_WEIGHT: usize = 256;
 
 /// The weight at which the `n`-th batch (from 0) of a stream is sent: 16, 32, 64, … up to
 /// [`BATCH_WEIGHT`]. The small first batches let the consumer start at once instead of after a
-/// whole batch has been read (1 ms of a 12 s exoskeleton recording's ~7 ms conversion); later
-/// ones are big, so the hand-offs stay few.
+/// whole batch has been read (conversion's front stages waited ~1 ms for the first one of a 12 s
+/// exoskeleton recording, whose records stream through in ~7 ms); later ones are big, so the
+/// hand-offs stay few.
 #[must_use]
 pub fn batch_weight_limit(n: usize) -> usize {
     (16usize << n.min(16)).min(BATCH_WEIGHT)
