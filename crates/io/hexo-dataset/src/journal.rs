@@ -127,14 +127,22 @@ fn replace(path: &Path, bytes: &[u8], sync: bool) -> Result<(), DatasetError> {
     Ok(())
 }
 
-/// Writes `bytes` to the temporary file beside `path` (synced when `sync`) and returns its path.
-fn write_temporary(path: &Path, bytes: &[u8], sync: bool) -> Result<PathBuf, DatasetError> {
+/// The temporary file beside `path` that is renamed over it (`.NAME.tmp`), its folder created.
+///
+/// # Errors
+/// [`DatasetError::Io`] when the folder cannot be created.
+pub(crate) fn temporary_path(path: &Path) -> Result<PathBuf, DatasetError> {
     let parent = path.parent().unwrap_or(Path::new("."));
     fs::create_dir_all(parent).map_err(io(parent))?;
-    let tmp = parent.join(format!(
+    Ok(parent.join(format!(
         ".{}.tmp",
         path.file_name().and_then(|n| n.to_str()).unwrap_or("file")
-    ));
+    )))
+}
+
+/// Writes `bytes` to the temporary file beside `path` (synced when `sync`) and returns its path.
+fn write_temporary(path: &Path, bytes: &[u8], sync: bool) -> Result<PathBuf, DatasetError> {
+    let tmp = temporary_path(path)?;
     let mut f = fs::File::create(&tmp).map_err(io(&tmp))?;
     f.write_all(bytes).map_err(io(&tmp))?;
     if sync {

@@ -266,12 +266,7 @@ fn write_staged_then_rename(
     path: &std::path::Path,
     batch: &RecordBatch,
 ) -> Result<PathBuf, DatasetError> {
-    let parent = path.parent().unwrap_or(std::path::Path::new("."));
-    std::fs::create_dir_all(parent).map_err(crate::error::io(parent))?;
-    let tmp = parent.join(format!(
-        ".{}.tmp",
-        path.file_name().and_then(|n| n.to_str()).unwrap_or("file")
-    ));
+    let tmp = crate::journal::temporary_path(path)?;
     write_small_batch(&tmp, batch)?;
     std::fs::rename(&tmp, path).map_err(crate::error::io(path))?;
     Ok(path.to_owned())
