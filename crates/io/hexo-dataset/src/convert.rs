@@ -536,14 +536,14 @@ pub fn convert(
             .map(|p| open_recording(p, options, pipeline))
     };
     let mut next = open(0);
-    for (i, path) in recordings.iter().enumerate() {
-        let opened = next
-            .take()
-            .unwrap_or_else(|| open_recording(path, options, pipeline))?;
-        let r = convert_opened(opened, &mut writer, options, progress, &mut || {
-            next = open(i + 1);
-        })?;
-        report.recordings.push(r);
+    let mut i = 0;
+    while let Some(opened) = next.take() {
+        let read = read_recording(opened?, &mut writer, options, progress)?;
+        i += 1;
+        next = open(i);
+        report
+            .recordings
+            .push(finish_recording(read, &mut writer, progress)?);
     }
     let summary = writer.finish()?;
     report.episodes = summary.episodes;
@@ -638,15 +638,23 @@ fn open_recording(
     })
 }
 
-/// Converts an opened recording; `read_all` is called once all its records have been read,
-/// before its last episode is committed.
-fn convert_opened(
+/// A recording read to its end: what remains is flushing its later stages and its assembler
+/// ([`finish_recording`]), which commits its last episode.
+struct ReadRecording {
+    later: Vec<Box<dyn Stage>>,
+    asm: Assembler,
+    report: RecordingReport,
+    span: Option<(Time, Time)>,
+}
+
+/// Reads an opened recording to its end through its stages and the assembler (episodes that
+/// end before it are committed on the way).
+fn read_recording(
     opened: Opened,
     writer: &mut DatasetWriter,
     options: &ConvertOptions,
     progress: &mut dyn Progress,
-    read_all: &mut dyn FnMut(),
-) -> Result<RecordingReport, DatasetError> {
+) -> Result<ReadRecording, DatasetError> {
     let Opened {
         path,
         file_len,
@@ -737,13 +745,32 @@ fn convert_opened(
             })?;
         }
     }
-    read_all();
+    Ok(ReadRecording {
+        later,
+        asm,
+        report,
+        span: first.map(|f| (f, last)),
+    })
+}
+
+/// Flushes a read recording's later stages and its assembler, committing its last episode.
+fn finish_recording(
+    read: ReadRecording,
+    writer: &mut DatasetWriter,
+    progress: &mut dyn Progress,
+) -> Result<RecordingReport, DatasetError> {
+    let ReadRecording {
+        mut later,
+        mut asm,
+        mut report,
+        span,
+    } = read;
     // The front stages' remains came last; then the later stages', in order.
     for r in flush(&mut later)? {
         asm.push(r, writer, &mut *progress, &mut report)?;
     }
     asm.finish(writer, progress, &mut report)?;
-    report.seconds = first.map_or(0.0, |f| (last - f).as_secs_f64());
+    report.seconds = span.map_or(0.0, |(f, l)| (l - f).as_secs_f64());
     Ok(report)
 }
 
