@@ -13,6 +13,10 @@ if [ -d "$HEXO_DEPS/torch-venv" ]; then
   export PATH="$VIRTUAL_ENV/bin:$PATH"
   export LIBTORCH_USE_PYTORCH=1
 fi
+# The video encoder: the static ffmpeg of scripts/setup.d/55-ffmpeg-static.sh, where installed.
+if [ -x "$HEXO_DEPS/ffmpeg/bin/ffmpeg" ]; then
+  case ":$PATH:" in *":$HEXO_DEPS/ffmpeg/bin:"*) ;; *) export PATH="$HEXO_DEPS/ffmpeg/bin:$PATH" ;; esac
+fi
 # Headless rendering: Mesa's EGL (llvmpipe on CPU).
 export MUJOCO_GL=egl
 # OpenMP busy-waiting slows a 2-core VM several times; programs set their own thread counts.

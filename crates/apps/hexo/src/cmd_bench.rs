@@ -67,7 +67,34 @@ enum What {
         /// (x264 veryfast) and AV1 (SVT-AV1 preset 12, the default), against reading alone.
         #[arg(long)]
         cameras: bool,
+        /// With `--cameras`: also time both codecs with this ffmpeg (e.g. `/usr/bin/ffmpeg`,
+        /// Debian's), as a baseline for the one on PATH.
+        #[arg(long, requires = "cameras")]
+        baseline_ffmpeg: Option<String>,
     },
+}
+
+/// The first line of `ffmpeg -version`, and where the executable is.
+fn ffmpeg_version(ffmpeg: &str) -> String {
+    let version = std::process::Command::new(ffmpeg)
+        .arg("-version")
+        .output()
+        .ok()
+        .and_then(|o| {
+            String::from_utf8_lossy(&o.stdout)
+                .lines()
+                .next()
+                .map(str::to_owned)
+        })
+        .unwrap_or_else(|| "does not run".to_owned());
+    let path = std::env::var_os("PATH")
+        .and_then(|paths| {
+            std::env::split_paths(&paths)
+                .map(|d| d.join(ffmpeg))
+                .find(|p| p.is_file())
+        })
+        .map_or_else(|| ffmpeg.to_owned(), |p| p.display().to_string());
+    format!("{path} ({version})")
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -93,7 +120,15 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             seed,
             runs,
             cameras,
-        } => bench_convert(task, episodes, seed, runs, cameras),
+            ref baseline_ffmpeg,
+        } => bench_convert(
+            task,
+            episodes,
+            seed,
+            runs,
+            cameras,
+            baseline_ffmpeg.as_deref(),
+        ),
     }
 }
 
@@ -103,6 +138,7 @@ fn bench_convert(
     seed: u64,
     runs: usize,
     cameras: bool,
+    baseline_ffmpeg: Option<&str>,
 ) -> anyhow::Result<()> {
     use hexo_dataset::convert::{
         ConvertOptions, NoProgress, OdometryMode, Pipeline, SKIPPABLE_TOPICS, convert,
@@ -164,28 +200,33 @@ fn bench_convert(
         o
     };
     let runs = runs.max(1);
-    let variants: Vec<(&str, ConvertOptions, usize)> = if cameras {
-        vec![
-            (
-                "convert, video H.264 (x264 veryfast)",
-                with(OdometryMode::Auto, Codec::H264),
-                runs.div_ceil(3),
-            ),
-            (
-                "convert, video AV1 (SVT-AV1 12, default)",
-                with(OdometryMode::Auto, Codec::Av1),
-                runs.div_ceil(3),
-            ),
-        ]
+    let variants: Vec<(String, ConvertOptions, usize)> = if cameras {
+        let mut v = Vec::new();
+        let mut ffmpegs = vec![(String::new(), "ffmpeg".to_owned())];
+        if let Some(b) = baseline_ffmpeg {
+            ffmpegs.push((format!(", {b}"), b.to_owned()));
+        }
+        for (tag, ffmpeg) in &ffmpegs {
+            println!("encoder{tag}: {}", ffmpeg_version(ffmpeg));
+            for (label, codec) in [
+                ("video H.264 (x264 veryfast)", Codec::H264),
+                ("video AV1 (SVT-AV1 12, default)", Codec::Av1),
+            ] {
+                let mut o = with(OdometryMode::Auto, codec);
+                o.writer.video.ffmpeg.clone_from(ffmpeg);
+                v.push((format!("convert, {label}{tag}"), o, runs.div_ceil(3)));
+            }
+        }
+        v
     } else {
         vec![
             (
-                "convert (recorded online poses)",
+                "convert (recorded online poses)".to_owned(),
                 with(OdometryMode::Auto, Codec::Av1),
                 runs,
             ),
             (
-                "convert --odometry rerun",
+                "convert --odometry rerun".to_owned(),
                 with(OdometryMode::Rerun, Codec::Av1),
                 3,
             ),
@@ -219,13 +260,13 @@ fn bench_convert(
         let ratio = first.map_or(String::new(), |f: f64| format!("   ratio {:.1}", c / f));
         first.get_or_insert(c);
         println!(
-            "  {label:<50} {:>8.1} ms   {:>6.0}× real time{ratio}",
+            "  {label:<66} {:>8.1} ms   {:>6.0}× real time{ratio}",
             c * 1e3,
             rec_s / c
         );
     }
     println!(
-        "  {:<50} {:>8.1} ms   {:>6.0}× real time   ratio {:.2}",
+        "  {:<66} {:>8.1} ms   {:>6.0}× real time   ratio {:.2}",
         "reading alone (the floor)",
         r * 1e3,
         rec_s / r,

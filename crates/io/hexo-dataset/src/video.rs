@@ -1,8 +1,10 @@
 //! Camera streams → mp4 with LeRobot's conventions (`video_utils.encode_video_frames`): AV1 via
 //! SVT-AV1 (`libsvtav1`) at preset 12, `yuv420p`, GOP 2, CRF 30, constant frame rate, presentation times
-//! `frame_index / fps` from 0. The JPEG frames are piped to an `ffmpeg` process (installed by
-//! `scripts/setup.d/50-ffmpeg.sh`), which decodes and encodes on its own threads, so the three
-//! cameras encode in parallel with the rest of the conversion.
+//! `frame_index / fps` from 0. The JPEG frames are piped to an `ffmpeg` process, which decodes and
+//! encodes on its own threads, so the three cameras encode in parallel with the rest of the
+//! conversion. `ffmpeg` is the one on PATH: `scripts/env.sh` puts the static FFmpeg 9 of
+//! `scripts/setup.d/55-ffmpeg-static.sh` first (it starts ~10× faster than Debian's, and its SVT-AV1
+//! 4.2 encodes with about half the CPU of Debian's 1.4.1); Debian's ffmpeg works too.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -126,6 +128,8 @@ impl VideoEncoder {
             .args(["-vf", "scale=in_range=pc:out_range=tv,format=yuv420p"])
             .args(["-r", &fps.to_string(), "-fps_mode", "cfr", "-f", "mp4"])
             .arg(path)
+            // SVT-AV1 logs its configuration to stderr at start; errors only.
+            .env("SVT_LOG", "1")
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .stderr(Stdio::piped());
