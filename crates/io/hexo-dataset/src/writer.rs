@@ -185,6 +185,8 @@ impl DatasetWriter {
             for cam in &self.layout.cameras {
                 videos.push(VideoEncoder::start(
                     &staging.join(format!("{}.mp4", cam.key())),
+                    cam.width,
+                    cam.height,
                     self.layout.fps,
                     &self.options.video,
                 )?);
@@ -247,7 +249,12 @@ impl DatasetWriter {
         cur.actions.extend_from_slice(&frame.action);
         cur.flags.push(i64::from(frame.flags));
         for (v, img) in cur.videos.iter_mut().zip(&frame.images) {
-            v.push_jpeg(img)?;
+            v.push_jpeg(img, frame.source_time)?;
+        }
+        // The video encoders keep the image statistics of their cameras; without video (HDF5),
+        // the frames are decoded here.
+        if !cur.videos.is_empty() {
+            return Ok(());
         }
         #[cfg(feature = "hdf5")]
         let mut decoded: Vec<Option<hexo_record::jpeg::RgbImage>> = vec![None; frame.images.len()];
@@ -308,7 +315,7 @@ impl DatasetWriter {
     /// # Errors
     /// Encoder, Parquet, HDF5 or I/O errors; the episode is then not committed.
     pub fn end(&mut self) -> Result<Option<usize>, DatasetError> {
-        let Some(cur) = self.current.take() else {
+        let Some(mut cur) = self.current.take() else {
             return Ok(None);
         };
         let n = cur.flags.len();
@@ -317,6 +324,27 @@ impl DatasetWriter {
             return Ok(None);
         }
         let index = self.journal.next_index();
+        // The videos first: their encoders hold the image statistics.
+        let mut video_moves = Vec::new();
+        for ((enc, cam), acc) in std::mem::take(&mut cur.videos)
+            .into_iter()
+            .zip(&self.layout.cameras)
+            .zip(&mut cur.image_stats)
+        {
+            let encoded = enc.finish()?;
+            if encoded.frames != n as u64 {
+                return Err(DatasetError::Ffmpeg {
+                    path: cur.staging.clone(),
+                    reason: format!("encoded {} frames of {n}", encoded.frames),
+                });
+            }
+            acc.hist = *encoded.hist;
+            acc.frames = encoded.stats_frames;
+            video_moves.push((
+                cur.staging.join(format!("{}.mp4", cam.key())),
+                crate::lerobot::video_path(self.format, &cam.key(), index),
+            ));
+        }
         let from_index = self.journal.next_frame_index();
         let task_index = self.journal.task_index(&cur.meta.task);
         let fps = self.layout.fps;
@@ -386,19 +414,7 @@ impl DatasetWriter {
                 let staged = cur.staging.join("data.parquet");
                 write_episode_table(&staged, &table)?;
                 moves.push((staged, crate::lerobot::data_path(self.format, index)));
-                for (enc, cam) in cur.videos.into_iter().zip(&self.layout.cameras) {
-                    let frames = enc.finish()?;
-                    if frames != n as u64 {
-                        return Err(DatasetError::Ffmpeg {
-                            path: cur.staging.clone(),
-                            reason: format!("encoded {frames} frames of {n}"),
-                        });
-                    }
-                    moves.push((
-                        cur.staging.join(format!("{}.mp4", cam.key())),
-                        crate::lerobot::video_path(self.format, &cam.key(), index),
-                    ));
-                }
+                moves.append(&mut video_moves);
             }
             Format::DexVlaHdf5 =>
             {

@@ -695,3 +695,102 @@ fn a_dataset_gets_its_metadata_with_its_first_episode_or_at_finish() {
             .exists()
     );
 }
+
+#[test]
+fn a_camera_image_that_does_not_decode_or_fit_fails_its_episode_and_the_next_one_commits() {
+    if !common::ffmpeg_ok() {
+        eprintln!("skipped: ffmpeg with libsvtav1 not installed");
+        return;
+    }
+    use std::sync::Arc;
+    let dir = tempfile::tempdir().unwrap();
+    let (w, h) = (64u32, 48u32);
+    let layout = hexo_dataset::Layout {
+        fps: 30,
+        robot_type: "Unitree_G1_Inspire".to_owned(),
+        cameras: vec![hexo_dataset::CameraLayout {
+            camera: hexo_record::msg::Camera::Head,
+            width: w,
+            height: h,
+        }],
+    };
+    let out = dir.path().join("ds");
+    let mut writer = hexo_dataset::DatasetWriter::open(
+        &out,
+        Format::LeRobotV3,
+        layout,
+        hexo_dataset::WriterOptions::default(),
+    )
+    .unwrap();
+    let jpeg = |w: u32, h: u32| {
+        let rgb: Vec<u8> = (0..w * h * 3).map(|i| (i % 251) as u8).collect();
+        Arc::new(hexo_record::jpeg::encode_jpeg(&rgb, w, h, 90).unwrap())
+    };
+    let frame = |img: Arc<Vec<u8>>, k: i64| hexo_dataset::Frame {
+        state: [0.0; hexo_dataset::STATE_DIM],
+        action: [0.0; hexo_dataset::ACTION_DIM],
+        images: vec![img],
+        flags: 0,
+        source_time: Time::from_nanos(k * 33_333_333),
+    };
+    let meta = |n: u32| hexo_dataset::EpisodeMeta {
+        key: format!("test:{n}"),
+        task: "place the toy".to_owned(),
+        source: hexo_record::DataSource::Exo,
+        recording: "test.mcap".to_owned(),
+        recording_episode: n,
+        success: true,
+        simulated: true,
+    };
+    let good = jpeg(w, h);
+    // An image that is not a JPEG, then one of the wrong size: each fails its episode, by the
+    // end of it at the latest (frames are decoded on the encoder's thread).
+    for (n, bad) in [
+        (0, Arc::new(b"not a jpeg at all".to_vec())),
+        (1, jpeg(w / 2, h)),
+    ] {
+        writer.begin(meta(n)).unwrap();
+        let mut res = Ok(());
+        for k in 0..40 {
+            let img = if k == 5 { bad.clone() } else { good.clone() };
+            res = writer.push(&frame(img, k));
+            if res.is_err() {
+                break;
+            }
+        }
+        let err = match res {
+            Err(e) => e,
+            Ok(()) => writer.end().unwrap_err(),
+        };
+        let msg = err.to_string();
+        assert!(
+            msg.starts_with("stage video at 0.166")
+                && msg.contains("observation.images.head: ")
+                && (n == 0 || msg.contains("a 32 × 48 image in a 64 × 48 stream")),
+            "episode {n}: {msg}"
+        );
+        writer.abort();
+    }
+    writer.begin(meta(2)).unwrap();
+    for k in 0..40 {
+        writer.push(&frame(good.clone(), k)).unwrap();
+    }
+    assert_eq!(writer.end().unwrap(), Some(0));
+    let summary = writer.finish().unwrap();
+    assert_eq!((summary.episodes, summary.frames), (1, 40));
+    let recs = records(&out);
+    assert_eq!(recs.len(), 1);
+    assert_eq!(recs[0].key, "test:2");
+    let stats = &recs[0].stats["observation.images.head"];
+    // Image statistics come from the encoder's thread: every one of the 40 frames is sampled.
+    assert_eq!(stats.count, 40);
+    assert!(
+        stats.mean.iter().all(|&m| m > 0.1 && m < 0.9),
+        "{:?}",
+        stats.mean
+    );
+    assert!(
+        out.join("videos/observation.images.head/chunk-000/file-000.mp4")
+            .exists()
+    );
+}
