@@ -56,8 +56,24 @@ pub struct VideoOptions {
     pub preset: Option<String>,
     /// The ffmpeg executable (default: `ffmpeg` on PATH).
     pub ffmpeg: String,
-    /// Threads per encoder process, 0 = ffmpeg's choice (default: 0).
+    /// Threads per encoder process; 0 (the default): the cores shared among the encoders that run
+    /// at once (one per camera), at least 1. Measured here (2 cores, 3 cameras at 320 × 240):
+    /// ffmpeg's own choice (all cores for each encoder) took 20 % more CPU in SVT-AV1.
     pub threads: u32,
+}
+
+impl VideoOptions {
+    /// Threads for each of `encoders` encoders running at once ([`Self::threads`]).
+    #[must_use]
+    pub fn threads_per_encoder(&self, encoders: usize) -> u32 {
+        if self.threads > 0 {
+            return self.threads;
+        }
+        let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+        u32::try_from(cores / encoders.max(1))
+            .unwrap_or(u32::MAX)
+            .max(1)
+    }
 }
 
 impl Default for VideoOptions {
@@ -105,7 +121,8 @@ pub struct VideoEncoder {
 const QUEUED_FRAMES: usize = 8;
 
 impl VideoEncoder {
-    /// Starts `ffmpeg` writing `path` (mp4) from `width` × `height` JPEG frames at `fps`.
+    /// Starts `ffmpeg` writing `path` (mp4) from `width` × `height` JPEG frames at `fps`, one of
+    /// `encoders` running at once (they share the cores, [`VideoOptions::threads`]).
     ///
     /// # Errors
     /// [`DatasetError::Ffmpeg`] if ffmpeg cannot be started (not installed?).
@@ -115,7 +132,9 @@ impl VideoEncoder {
         height: u32,
         fps: u32,
         options: &VideoOptions,
+        encoders: usize,
     ) -> Result<Self, DatasetError> {
+        let threads = options.threads_per_encoder(encoders).to_string();
         let mut cmd = Command::new(&options.ffmpeg);
         cmd.args(["-hide_banner", "-loglevel", "error", "-nostdin", "-y"])
             .args(["-f", "rawvideo", "-pix_fmt", "yuv420p"])
@@ -132,9 +151,7 @@ impl VideoEncoder {
                     "-crf",
                     &options.crf.to_string(),
                 ]);
-                if options.threads > 0 {
-                    cmd.args(["-svtav1-params", &format!("lp={}", options.threads)]);
-                }
+                cmd.args(["-svtav1-params", &format!("lp={threads}")]);
             }
             Codec::H264 => {
                 let preset = options
@@ -149,7 +166,7 @@ impl VideoEncoder {
                     "-crf",
                     &options.crf.to_string(),
                 ])
-                .args(["-threads", &options.threads.to_string()]);
+                .args(["-threads", &threads]);
             }
         }
         cmd.args(["-g", &options.gop.to_string(), "-pix_fmt", "yuv420p"])
@@ -414,7 +431,22 @@ pub fn ffmpeg_has(options: &VideoOptions) -> bool {
 
 #[cfg(test)]
 mod tests {
-    use super::rgb_to_yuv420p;
+    use super::{VideoOptions, rgb_to_yuv420p};
+
+    #[test]
+    fn encoders_share_the_cores_unless_told_otherwise() {
+        let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+        let auto = VideoOptions::default();
+        assert_eq!(auto.threads_per_encoder(1) as usize, cores);
+        assert_eq!(auto.threads_per_encoder(3) as usize, (cores / 3).max(1));
+        assert_eq!(auto.threads_per_encoder(0) as usize, cores);
+        assert_eq!(auto.threads_per_encoder(cores + 1), 1);
+        let set = VideoOptions {
+            threads: 5,
+            ..VideoOptions::default()
+        };
+        assert_eq!(set.threads_per_encoder(3), 5);
+    }
 
     fn yuv_of(rgb: [u8; 3]) -> (u8, u8, u8) {
         let img: Vec<u8> = rgb.iter().copied().cycle().take(2 * 2 * 3).collect();

@@ -189,6 +189,7 @@ impl DatasetWriter {
                     cam.height,
                     self.layout.fps,
                     &self.options.video,
+                    self.layout.cameras.len(),
                 )?);
             }
         }
