@@ -195,13 +195,20 @@ impl VideoEncoder {
         };
         let (tx, rx) = std::sync::mpsc::sync_channel::<(Arc<Vec<u8>>, Time)>(QUEUED_FRAMES);
         let out = path.to_owned();
-        let feeder = std::thread::Builder::new()
+        let feeder = match std::thread::Builder::new()
             .name("hexo-video-feed".to_owned())
             .spawn(move || feed(&rx, stdin, width, height, &out))
-            .map_err(|e| DatasetError::Ffmpeg {
-                path: path.to_owned(),
-                reason: format!("cannot start the feeder thread ({e})"),
-            })?;
+        {
+            Ok(f) => f,
+            Err(e) => {
+                let _ = child.kill();
+                let _ = child.wait();
+                return Err(DatasetError::Ffmpeg {
+                    path: path.to_owned(),
+                    reason: format!("cannot start the feeder thread ({e})"),
+                });
+            }
+        };
         Ok(Self {
             child,
             frames_in: Some(tx),
