@@ -699,7 +699,7 @@ fn a_dataset_gets_its_metadata_with_its_first_episode_or_at_finish() {
 #[test]
 fn a_camera_image_that_does_not_decode_or_fit_fails_its_episode_and_the_next_one_commits() {
     if !common::ffmpeg_ok() {
-        eprintln!("skipped: ffmpeg with libsvtav1 not installed");
+        common::skip("ffmpeg with libsvtav1 not installed");
         return;
     }
     use std::sync::Arc;

@@ -10,25 +10,14 @@ use hexo_dataset::Format;
 use hexo_dataset::check::read_episode;
 use hexo_record::source::read_test_image_frame;
 
-/// Skips a real-client test whose client is missing, unless the run requires every asset
-/// (`HEXO_REQUIRE_ASSETS=1`, as scripts/test.sh and CI set), where a missing client is a failure.
-fn skip(why: &str) -> bool {
-    assert!(
-        std::env::var_os("HEXO_REQUIRE_ASSETS").is_none_or(|v| v != "1"),
-        "{why} and HEXO_REQUIRE_ASSETS=1: run scripts/setup.sh"
-    );
-    eprintln!("SKIPPED: {why} (run scripts/setup.sh to install it)");
-    true
-}
-
 #[test]
 fn lerobot_reads_our_v3_dataset_frame_by_frame() {
     let Some(py) = common::lerobot_python() else {
-        skip("lerobot venv not installed at $HEXO_DEPS/lerobot-venv");
+        common::skip("lerobot venv not installed at $HEXO_DEPS/lerobot-venv");
         return;
     };
     if !common::ffmpeg_ok() {
-        skip("ffmpeg with libsvtav1 not installed");
+        common::skip("ffmpeg with libsvtav1 not installed");
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -149,7 +138,7 @@ fn lerobot_reads_our_v3_dataset_frame_by_frame() {
 #[test]
 fn h5py_reads_our_dexvla_episodes_as_dexvla_does() {
     let Some(py) = common::lerobot_python() else {
-        skip("lerobot venv (with h5py) not installed at $HEXO_DEPS/lerobot-venv");
+        common::skip("lerobot venv (with h5py) not installed at $HEXO_DEPS/lerobot-venv");
         return;
     };
     let dir = tempfile::tempdir().unwrap();

@@ -50,6 +50,17 @@ pub fn lerobot_python() -> Option<PathBuf> {
     (py.exists() && deps.join("lerobot-venv/.complete-shared-torch").exists()).then_some(py)
 }
 
+/// Skips a test whose client or tool is missing, unless the run requires every asset
+/// (`HEXO_REQUIRE_ASSETS=1`, as scripts/test.sh and CI set), where a missing client is a failure.
+pub fn skip(why: &str) -> bool {
+    assert!(
+        std::env::var_os("HEXO_REQUIRE_ASSETS").is_none_or(|v| v != "1"),
+        "{why} and HEXO_REQUIRE_ASSETS=1: run scripts/setup.sh"
+    );
+    eprintln!("SKIPPED: {why} (run scripts/setup.sh to install it)");
+    true
+}
+
 pub fn ffmpeg_ok() -> bool {
     hexo_dataset::video::ffmpeg_has(&hexo_dataset::video::VideoOptions::default())
 }
