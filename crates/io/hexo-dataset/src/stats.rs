@@ -272,6 +272,63 @@ pub fn downsample_stride(width: u32, height: u32) -> usize {
     f.max(1) as usize
 }
 
+/// Whether frame `k` is sampled for image statistics: every frame up to 100, then with a stride
+/// growing as k^¼ — about (4/3)·n^¾ samples for n frames, close to LeRobot's `sample_indices`
+/// (max(100, n^¾)) but decidable while streaming, before the episode's length is known.
+#[must_use]
+pub fn sampled_for_stats(k: usize) -> bool {
+    if k < 100 {
+        return true;
+    }
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_precision_loss
+    )]
+    let stride = ((k as f64).powf(0.25).floor() as usize).max(1);
+    k.is_multiple_of(stride)
+}
+
+/// One camera's image statistics while its episode streams: 256-bin R, G, B histograms of the
+/// frames added (the caller adds those [`sampled_for_stats`] picks), on LeRobot's downsampling
+/// grid ([`downsample_stride`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImageHistograms {
+    /// Counts per channel and value.
+    pub hist: Box<[[u64; 256]; 3]>,
+    /// Frames added.
+    pub frames: u64,
+}
+
+impl Default for ImageHistograms {
+    fn default() -> Self {
+        Self {
+            hist: Box::new([[0; 256]; 3]),
+            frames: 0,
+        }
+    }
+}
+
+impl ImageHistograms {
+    /// Adds one RGB8 frame of `width` × `height` (shape (h, w, 3)).
+    pub fn add(&mut self, rgb: &[u8], width: u32, height: u32) {
+        add_to_histograms(
+            &mut self.hist,
+            rgb,
+            width,
+            height,
+            downsample_stride(width, height),
+        );
+        self.frames += 1;
+    }
+
+    /// LeRobot's per-channel statistics of the frames added.
+    #[must_use]
+    pub fn stats(&self) -> FeatureStats {
+        FeatureStats::of_image_histograms(&self.hist, self.frames)
+    }
+}
+
 /// Adds an RGB8 image (shape (h, w, 3)) to per-channel histograms, every `stride`-th row and
 /// column.
 pub fn add_to_histograms(

@@ -16,7 +16,7 @@ use std::sync::mpsc::{Receiver, SyncSender};
 use hexo_core::Time;
 
 use crate::error::DatasetError;
-use crate::stats::{add_to_histograms, downsample_stride};
+use crate::stats::{ImageHistograms, sampled_for_stats};
 
 /// Video codec.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -93,11 +93,8 @@ impl Default for VideoOptions {
 pub struct Encoded {
     /// Frames encoded.
     pub frames: u64,
-    /// 256-bin R, G, B histograms of the frames sampled for statistics
-    /// ([`crate::writer::sampled_for_stats`]), on the grid of [`downsample_stride`].
-    pub hist: Box<[[u64; 256]; 3]>,
-    /// Frames in `hist`.
-    pub stats_frames: u64,
+    /// The image statistics of the frames [`sampled_for_stats`] picks.
+    pub image_stats: ImageHistograms,
 }
 
 /// One running encoder writing one mp4 file: a feeder thread decodes the camera's JPEGs
@@ -313,11 +310,9 @@ fn feed(
     height: u32,
     path: &Path,
 ) -> Result<Encoded, DatasetError> {
-    let mut hist = Box::new([[0u64; 256]; 3]);
-    let mut stats_frames = 0;
+    let mut image_stats = ImageHistograms::default();
     let mut frames = 0u64;
     let mut yuv = Vec::new();
-    let stride = downsample_stride(width, height);
     let camera = path
         .file_stem()
         .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
@@ -339,9 +334,8 @@ fn feed(
             ));
         }
         #[allow(clippy::cast_possible_truncation)]
-        if crate::writer::sampled_for_stats(frames as usize) {
-            add_to_histograms(&mut hist, &rgb.data, width, height, stride);
-            stats_frames += 1;
+        if sampled_for_stats(frames as usize) {
+            image_stats.add(&rgb.data, width, height);
         }
         rgb_to_yuv420p(&rgb.data, width, height, &mut yuv)
             .map_err(|e| bad_frame(time, e.to_string()))?;
@@ -355,8 +349,7 @@ fn feed(
     drop(stdin);
     Ok(Encoded {
         frames,
-        hist,
-        stats_frames,
+        image_stats,
     })
 }
 

@@ -10,7 +10,7 @@ use crate::error::{DatasetError, io};
 use crate::journal::{DatasetManifest, EpisodeRecord, Format, Journal};
 use crate::layout::{ACTION_DIM, Frame, Layout, STATE_DIM};
 use crate::parquet_io::{EpisodeTable, FLAGS_KEY, write_episode_table};
-use crate::stats::{FeatureStats, add_to_histograms, downsample_stride};
+use crate::stats::{FeatureStats, ImageHistograms};
 use crate::video::{VideoEncoder, VideoOptions};
 
 /// Identity and annotations of one input episode.
@@ -40,29 +40,7 @@ pub struct WriterOptions {
     pub video: VideoOptions,
 }
 
-/// Image statistics accumulator for one camera: 256-bin histograms of sampled frames.
-struct ImageStatsAcc {
-    hist: [[u64; 256]; 3],
-    frames: u64,
-    last: Option<(usize, FeatureStats)>,
-}
-
-/// Whether frame `k` is sampled for image statistics: every frame up to 100, then with a stride
-/// growing as k^¼ — about (4/3)·n^¾ samples for n frames, close to LeRobot's `sample_indices`
-/// (max(100, n^¾)) but decidable while streaming, before the episode's length is known.
-#[must_use]
-pub fn sampled_for_stats(k: usize) -> bool {
-    if k < 100 {
-        return true;
-    }
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        clippy::cast_precision_loss
-    )]
-    let stride = ((k as f64).powf(0.25).floor() as usize).max(1);
-    k % stride == 0
-}
+pub use crate::stats::sampled_for_stats;
 
 struct Current {
     meta: EpisodeMeta,
@@ -70,7 +48,7 @@ struct Current {
     states: Vec<f32>,
     actions: Vec<f32>,
     flags: Vec<i64>,
-    image_stats: Vec<ImageStatsAcc>,
+    image_stats: Vec<ImageHistograms>,
     videos: Vec<VideoEncoder>,
     #[cfg(feature = "hdf5")]
     hdf5: Option<crate::dexvla::Hdf5Episode>,
@@ -209,16 +187,7 @@ impl DatasetWriter {
             states: Vec::new(),
             actions: Vec::new(),
             flags: Vec::new(),
-            image_stats: self
-                .layout
-                .cameras
-                .iter()
-                .map(|_| ImageStatsAcc {
-                    hist: [[0; 256]; 3],
-                    frames: 0,
-                    last: None,
-                })
-                .collect(),
+            image_stats: vec![ImageHistograms::default(); self.layout.cameras.len()],
             videos,
             #[cfg(feature = "hdf5")]
             hdf5,
@@ -287,10 +256,7 @@ impl DatasetWriter {
                         got: rgb.width as usize * rgb.height as usize,
                     });
                 }
-                let stride = downsample_stride(cam.width, cam.height);
-                add_to_histograms(&mut acc.hist, &rgb.data, cam.width, cam.height, stride);
-                acc.frames += 1;
-                acc.last = None;
+                acc.add(&rgb.data, cam.width, cam.height);
             }
         }
         Ok(())
@@ -339,8 +305,7 @@ impl DatasetWriter {
                     reason: format!("encoded {} frames of {n}", encoded.frames),
                 });
             }
-            acc.hist = *encoded.hist;
-            acc.frames = encoded.stats_frames;
+            *acc = encoded.image_stats;
             video_moves.push((
                 cur.staging.join(format!("{}.mp4", cam.key())),
                 crate::lerobot::video_path(self.format, &cam.key(), index),
@@ -394,10 +359,7 @@ impl DatasetWriter {
             );
         }
         for (acc, cam) in cur.image_stats.iter().zip(&self.layout.cameras) {
-            stats.insert(
-                cam.key(),
-                FeatureStats::of_image_histograms(&acc.hist, acc.frames),
-            );
+            stats.insert(cam.key(), acc.stats());
         }
 
         let mut moves: Vec<(PathBuf, String)> = Vec::new();
