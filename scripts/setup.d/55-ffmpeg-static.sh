@@ -3,7 +3,8 @@
 # on PATH). Measured here on the 2-core machine, against Debian's ffmpeg 5.1 (which stays installed:
 # its libraries are what torchcodec decodes with): it starts in 0.01 CPU-s instead of 0.13 (Debian's
 # loads 215 shared libraries; conversion starts one encoder per camera and episode), and its SVT-AV1
-# 4.2 encodes 320 × 240 frames at GOP 2 with ~1.9× less CPU than Debian's SVT-AV1 1.4.1.
+# 4.2 encodes 320 × 240 frames at GOP 2 with 1.9× less CPU than Debian's SVT-AV1 1.4.1 (timed alone;
+# whole conversions with three cameras: 1.5–1.8× faster).
 # x86-64 only; elsewhere Debian's ffmpeg encodes.
 FFMPEG_WHEEL_VERSION=0.8.2
 if [ "$(uname -m)" = x86_64 ] && [ ! -f "$HEXO_DEPS/ffmpeg/.complete-$FFMPEG_WHEEL_VERSION" ]; then

@@ -4,8 +4,8 @@
 //! on its own threads, so the three cameras encode in parallel with the rest of the
 //! conversion; the JPEGs are decoded on a feeder thread per camera and reach ffmpeg raw
 //! ([`VideoEncoder`] says why). `ffmpeg` is the one on PATH: `scripts/env.sh` puts the static FFmpeg 9 of
-//! `scripts/setup.d/55-ffmpeg-static.sh` first (it starts ~10× faster than Debian's, and its SVT-AV1
-//! 4.2 encodes with about half the CPU of Debian's 1.4.1); Debian's ffmpeg works too.
+//! `scripts/setup.d/55-ffmpeg-static.sh` first (it starts in 0.01 CPU-s against Debian's 0.13, and
+//! its SVT-AV1 4.2 encodes with 1.5–1.9× less CPU than Debian's 1.4.1); Debian's ffmpeg works too.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -102,11 +102,11 @@ pub struct Encoded {
 /// (BT.601, limited range; [`rgb_to_yuv420p`]) and pipes them raw to an `ffmpeg` process.
 ///
 /// Why not pipe the JPEGs to ffmpeg, as before: its mjpeg decoder plus the range and
-/// 4:4:4 → 4:2:0 conversion of `scale` cost ~0.9 ms a 320 × 240 frame here, against ~0.2 ms for
-/// zune-jpeg and the conversion; and the writer decoded the sampled frames a second time for the
-/// statistics. Converting two simulated-wearer recordings (3 cameras, H.264) took 19 % less time
-/// (median wall, 6 interleaved runs) and 12 % less CPU. The feeder also keeps the converting
-/// thread from waiting on a full pipe.
+/// 4:4:4 → 4:2:0 conversion of `scale` cost ~0.9 ms a 320 × 240 frame here (0.6 + 0.3 ms, timed
+/// alone), against ~0.45 ms for zune-jpeg (0.43 ms) and the conversion (0.02 ms); and the writer
+/// decoded the sampled frames a second time for the statistics. Converting two simulated-wearer
+/// recordings (3 cameras, H.264) took 19 % less time (median wall, 6 interleaved runs) and 12 %
+/// less CPU. The feeder also keeps the converting thread from waiting on a full pipe.
 pub struct VideoEncoder {
     child: Child,
     frames_in: Option<SyncSender<(Arc<Vec<u8>>, Time)>>,
