@@ -62,6 +62,14 @@ enum Cmd {
         /// Checkpoint (default: the committed controller).
         #[arg(long)]
         checkpoint: Option<PathBuf>,
+        /// An external policy instead: `onnx:PATH` (holosoma's G1 29-DoF locomotion layout),
+        /// evaluated with the same commands, pushes and randomisation.
+        #[arg(long, value_name = "onnx:PATH")]
+        policy: Option<String>,
+        /// Evaluate the checkpoint and the holosoma yardsticks (installed by scripts/setup.sh)
+        /// side by side, in the goal setting and on walking alone.
+        #[arg(long)]
+        suite: bool,
         /// Env seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -147,6 +155,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         } => train(config.as_deref(), resume.as_deref(), &out, iterations, env),
         Cmd::Eval {
             checkpoint,
+            policy,
+            suite,
             seed,
             episodes,
             num_envs,
@@ -154,7 +164,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             arm_range,
             json,
         } => eval(
-            checkpoint.as_deref(),
+            &PolicyChoice::new(checkpoint.as_deref(), policy.as_deref())?,
+            suite,
             seed,
             episodes,
             num_envs,
@@ -270,20 +281,29 @@ fn train(
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     pb.set_position(start as u64);
-    let last = trainer.train(|s| {
+    // The sim-to-sim check: the current actor on the full robot model every eval_interval.
+    let mut sim2sim = hexo_control::learn::sim2sim::Sim2Sim::new(&cfg, out)?;
+    let last = trainer.train(|tr, s| {
+        if let Some(check) = sim2sim.as_mut().filter(|c| c.due(s.iteration)) {
+            match check.run(tr, s) {
+                Ok(r) => pb.println(hexo_control::learn::sim2sim::summary(s.iteration, s.curriculum_ratio, &r)),
+                Err(e) => pb.println(format!("iteration {}: sim-to-sim check failed: {e:#}", s.iteration)),
+            }
+        }
         let mut terms: Vec<&(&str, f64)> = s.reward_terms.iter().filter(|(_, v)| v.is_finite()).collect();
         terms.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
         let top: Vec<String> = terms.iter().take(3).map(|(n, v)| format!("{n} {v:.2}")).collect();
+        let total_s = (s.collect_s + s.learn_s).max(1e-9);
         pb.set_message(format!(
-            "ret {:.2}  len {:.0}  fall {:.2}  r {:.2}  lr {:.1e}  kl {:.4}  {:.0} steps/s (learn {:.2}s)  {}",
+            "ret {:.2}  len {:.0}  fall {:.2}  r {:.2}  lr {:.1e}  kl {:.4}  {:.0} env steps/s (learner {:.0} %)  {}",
             s.mean_return,
             s.mean_length,
             s.fall_fraction,
             s.curriculum_ratio,
             s.update.learning_rate,
             s.update.kl,
-            s.collect_fps,
-            s.learn_s,
+            s.collect_fps * s.collect_s / total_s,
+            100.0 * s.learn_s / total_s,
             top.join(", ")
         ));
         pb.set_position(s.iteration as u64);
@@ -312,8 +332,102 @@ fn train(
     )
 }
 
+/// What `hexo controller eval` evaluates.
+#[derive(Clone, Debug)]
+enum PolicyChoice {
+    /// A hexo checkpoint.
+    Checkpoint(PathBuf),
+    /// An external ONNX policy (holosoma's layout).
+    Onnx(PathBuf),
+}
+
+impl PolicyChoice {
+    fn new(checkpoint: Option<&Path>, policy: Option<&str>) -> anyhow::Result<Self> {
+        match (checkpoint, policy) {
+            (Some(_), Some(_)) => bail!("give --checkpoint or --policy, not both"),
+            (_, Some(p)) => match p.strip_prefix("onnx:") {
+                Some(path) => Ok(Self::Onnx(PathBuf::from(path))),
+                None => Ok(Self::Checkpoint(checkpoint_path(Some(Path::new(p)))?)),
+            },
+            (c, None) => Ok(Self::Checkpoint(checkpoint_path(c)?)),
+        }
+    }
+
+    fn label(&self) -> String {
+        match self {
+            Self::Checkpoint(p) => format!("hexo {}", p.display()),
+            Self::Onnx(p) => format!(
+                "onnx {}",
+                p.file_name().map_or_else(|| p.display().to_string(), |f| f.to_string_lossy().into_owned())
+            ),
+        }
+    }
+}
+
+/// Where `scripts/setup.sh` puts holosoma's G1 locomotion policies.
+fn holosoma_policies() -> Vec<PathBuf> {
+    let deps = std::env::var_os("HEXO_DEPS").map_or_else(
+        || PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../.deps")),
+        PathBuf::from,
+    );
+    ["ppo_g1_29dof.onnx", "fastsac_g1_29dof.onnx"]
+        .iter()
+        .map(|f| deps.join("holosoma").join(f))
+        .collect()
+}
+
+/// Evaluates one policy. The task config is the committed controller's (for external
+/// policies) or the checkpoint's, turned into the evaluation config.
+fn eval_one(
+    choice: &PolicyChoice,
+    ecfg: &EvalConfig,
+    seed: u64,
+    n: usize,
+    real_robot_setup: bool,
+) -> anyhow::Result<hexo_control::eval::EvalReport> {
+    match choice {
+        PolicyChoice::Checkpoint(ck) => {
+            let (mut actor, mut cfg) =
+                ActorRuntime::load(ck).with_context(|| format!("loading {}", ck.display()))?;
+            cfg.task = hexo_control::eval::eval_task_config(&cfg.task, ecfg, real_robot_setup);
+            let physics = physics_for(&cfg)?;
+            let mut env = make_env(&cfg, n, physics.as_ref())?;
+            Ok(evaluate(&mut env, &mut actor, ecfg, seed)?)
+        }
+        PolicyChoice::Onnx(path) => {
+            use hexo_control::external::{ExternalLayout, OnnxPolicy};
+            let mut policy = OnnxPolicy::load(path).with_context(|| {
+                format!("loading {} (holosoma's policies: scripts/setup.sh installs them under .deps/holosoma)", path.display())
+            })?;
+            let (_, mut cfg) = ActorRuntime::load(Path::new(DEFAULT_CHECKPOINT))?;
+            let task = hexo_control::eval::eval_task_config(&cfg.task, ecfg, real_robot_setup);
+            cfg.task = policy.task_config(ExternalLayout::HolosomaLoco, &task)?;
+            let physics = physics_for(&cfg)?;
+            let mut env = make_env(&cfg, n, physics.as_ref())?;
+            Ok(evaluate(&mut env, &mut policy, ecfg, seed)?)
+        }
+    }
+}
+
+fn report_line(r: &hexo_control::eval::EvalReport) -> String {
+    let f = |v: Option<f64>| v.map_or_else(|| "n/a".to_owned(), |x| format!("{x:.4}"));
+    format!(
+        "{} episodes: {} falls ({:.2} %), {} diverged; vx RMSE {} m/s, yaw-rate RMSE {} rad/s, height RMSE {} m (squat {})",
+        r.episodes,
+        r.falls,
+        100.0 * r.fall_rate,
+        r.diverged,
+        f(r.vx_rmse),
+        f(r.yaw_rate_rmse),
+        f(r.height_rmse),
+        f(r.squat_height_rmse)
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
 fn eval(
-    checkpoint: Option<&Path>,
+    choice: &PolicyChoice,
+    suite: bool,
     seed: u64,
     episodes: usize,
     num_envs: Option<usize>,
@@ -321,34 +435,51 @@ fn eval(
     arm_range: f64,
     json: bool,
 ) -> anyhow::Result<()> {
-    let ck = checkpoint_path(checkpoint)?;
-    let (mut actor, mut cfg) =
-        ActorRuntime::load(&ck).with_context(|| format!("loading {}", ck.display()))?;
     let ecfg = EvalConfig {
         episodes,
         arm_range,
         ..EvalConfig::default()
     };
-    cfg.task = hexo_control::eval::eval_task_config(&cfg.task, &ecfg, real_robot_setup);
     let n = num_envs.unwrap_or(episodes.min(50)).max(1);
-    let physics = physics_for(&cfg)?;
-    let mut env = make_env(&cfg, n, physics.as_ref())?;
-    let report = evaluate(&mut env, &mut actor, &ecfg, seed)?;
+    if !suite {
+        let report = eval_one(choice, &ecfg, seed, n, real_robot_setup)?;
+        if json {
+            println!("{}", serde_json::to_string(&report)?);
+        } else {
+            println!("{}", report_line(&report));
+        }
+        return Ok(());
+    }
+    // The suite: the policy and the yardsticks, each in the goal setting and on walking alone
+    // (no squats, arms still), same seeds.
+    let mut policies = vec![choice.clone()];
+    for p in holosoma_policies() {
+        if p.exists() {
+            policies.push(PolicyChoice::Onnx(p));
+        } else {
+            bail!(
+                "{} is missing: scripts/setup.sh installs holosoma's policies (PyPI holosoma-inference)",
+                p.display()
+            );
+        }
+    }
+    let walking = EvalConfig {
+        squat: false,
+        arm_range: 0.0,
+        ..ecfg.clone()
+    };
+    let mut rows = Vec::new();
+    for p in &policies {
+        for (setting, e) in [("goal setting", &ecfg), ("walking alone", &walking)] {
+            let r = eval_one(p, e, seed, n, real_robot_setup)?;
+            if !json {
+                println!("{:<45} {:<14} {}", p.label(), setting, report_line(&r));
+            }
+            rows.push(serde_json::json!({"policy": p.label(), "setting": setting, "report": r}));
+        }
+    }
     if json {
-        println!("{}", serde_json::to_string(&report)?);
-    } else {
-        let f = |v: Option<f64>| v.map_or_else(|| "n/a".to_owned(), |x| format!("{x:.4}"));
-        println!(
-            "{} episodes: {} falls ({:.2} %), {} diverged; vx RMSE {} m/s, yaw-rate RMSE {} rad/s, height RMSE {} m (squat {})",
-            report.episodes,
-            report.falls,
-            100.0 * report.fall_rate,
-            report.diverged,
-            f(report.vx_rmse),
-            f(report.yaw_rate_rmse),
-            f(report.height_rmse),
-            f(report.squat_height_rmse)
-        );
+        println!("{}", serde_json::Value::Array(rows));
     }
     Ok(())
 }
@@ -395,6 +526,7 @@ fn play(
     env.set_task_state(hexo_control::env::TaskState {
         curriculum_ratio: arm_range.clamp(0.0, 1.0),
         common_step: 0,
+        penalty_scale: 1.0,
     });
     // The recording shows the robot with its render meshes: a second model of the same scene.
     let desc = hexo_robot::RobotDescription::load(&hexo_robot::default_assets_dir())?;

@@ -31,10 +31,20 @@ fn main() {
     } else {
         Trainer::new(&cfg, env, Some(out)).unwrap()
     };
+    let mut check = hexo_control::learn::sim2sim::Sim2Sim::new(&cfg, out).unwrap();
     let last = tr
-        .train(|s| {
+        .train(|tr, s| {
+            if let Some(c) = check.as_mut().filter(|c| c.due(s.iteration)) {
+                match c.run(tr, s) {
+                    Ok(r) => println!(
+                        "{}",
+                        hexo_control::learn::sim2sim::summary(s.iteration, s.curriculum_ratio, &r)
+                    ),
+                    Err(e) => println!("sim-to-sim check failed: {e}"),
+                }
+            }
             println!(
-                "it {:5}  steps {:9}  ret {:8.3}  len {:6.1}  fall {:.2}  r {:.2}  lr {:.1e}  kl {:.4}  collect {:.2} s ({:.0}/s)  learn {:.2} s",
+                "it {:5}  steps {:9}  ret {:8.3}  len {:6.1}  fall {:.2}  r {:.2}  lr {:.1e}  kl {:.4}  collect {:.2} s ({:.0}/s)  learn {:.2} s  ({:.0} env steps/s overall)",
                 s.iteration,
                 s.env_steps,
                 s.mean_return,
@@ -45,7 +55,8 @@ fn main() {
                 s.update.kl,
                 s.collect_s,
                 s.collect_fps,
-                s.learn_s
+                s.learn_s,
+                s.collect_fps * s.collect_s / (s.collect_s + s.learn_s).max(1e-9)
             );
         })
         .unwrap();

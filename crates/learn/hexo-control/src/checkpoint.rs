@@ -145,6 +145,10 @@ pub struct TrainState {
     pub diverged: u64,
     /// The env-reset seed used at the start of this run segment.
     pub seed: u64,
+    /// The last (up to 100) finished episodes, for the logged statistics to continue
+    /// unchanged on resume.
+    #[serde(default)]
+    pub recent: Vec<crate::env::EpisodeSummary>,
 }
 
 /// Paths of one checkpoint directory.
@@ -349,7 +353,9 @@ mod tests {
             task: TaskState {
                 curriculum_ratio: 0.1,
                 common_step: 5,
+                penalty_scale: 0.5,
             },
+            recent: Vec::new(),
             nan_skips: 0,
             diverged: 0,
             seed: 1,

@@ -129,6 +129,19 @@ impl ControllerConfig {
                 "task.commands.squat_fraction + stand_fraction must be within [0, 1]".into(),
             );
         }
+        for (name, v) in [
+            ("default_pose", &k.action.default_pose),
+            ("kp", &k.action.kp),
+            ("kd", &k.action.kd),
+        ] {
+            if !v.is_empty() && v.len() != hexo_robot::NUM_BODY_JOINTS {
+                return Err(format!(
+                    "task.action.{name} has {} values; it needs {} (SDK order) or none",
+                    v.len(),
+                    hexo_robot::NUM_BODY_JOINTS
+                ));
+            }
+        }
         if !(0.0..=1.0).contains(&k.upper_body.init_ratio) {
             return Err("task.upper_body.init_ratio must be in [0, 1]".into());
         }
@@ -170,6 +183,11 @@ pub struct NetworkConfig {
     pub activation: Activation,
     /// Initial standard deviation of the Gaussian policy, action units (default: `1.0`).
     pub init_noise_std: f64,
+    /// Factor on the actor's output-layer weights at initialisation (default: `1.0`; `0.01`
+    /// starts the mean action near zero, "What Matters in On-Policy RL" (Andrychowicz et al.
+    /// 2021): a near-zero mean is mirror-symmetric from the start, so the symmetry losses do
+    /// not dominate the first updates).
+    pub actor_output_init_scale: f64,
 }
 
 impl Default for NetworkConfig {
@@ -179,6 +197,7 @@ impl Default for NetworkConfig {
             critic_hidden: vec![512, 256, 256],
             activation: Activation::Elu,
             init_noise_std: 1.0,
+            actor_output_init_scale: 1.0,
         }
     }
 }
@@ -308,6 +327,12 @@ pub struct TrainConfig {
     pub env_threads: usize,
     /// Learner device (default: `"auto"`).
     pub device: DeviceChoice,
+    /// Every this many iterations `hexo controller train` evaluates the current actor on the
+    /// full robot model (the sim-to-sim check of a policy trained on the training model) and
+    /// appends the figures to `eval_log.csv`; `0` = never (default: `0`).
+    pub eval_interval: usize,
+    /// Episodes of that evaluation (20 s each, pushes, the current arm range) (default: `8`).
+    pub eval_episodes: usize,
 }
 
 impl Default for TrainConfig {
@@ -322,6 +347,8 @@ impl Default for TrainConfig {
             torch_interop_threads: 1,
             env_threads: 0,
             device: DeviceChoice::Auto,
+            eval_interval: 0,
+            eval_episodes: 8,
         }
     }
 }
@@ -334,6 +361,24 @@ pub enum ActionJoints {
     Legs,
     /// Legs and the 3 waist joints (15).
     LegsWaist,
+    /// All 29 body joints (external whole-body locomotion policies that drive their arms too;
+    /// the upper-body curriculum then has no joints to move).
+    All,
+}
+
+/// The observation a policy was trained with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ObsKind {
+    /// hexo's frame (`o_t = [c_t, ω_b, g_b, q, q̇, a_{t−1}]` (+ gait clock), see `g1::obs`).
+    #[default]
+    Hexo,
+    /// holosoma's G1 29-DoF locomotion policies (`holosoma-inference` 0.1.3, `loco-g1-29dof`):
+    /// terms in alphabetical order — last action (29), base angular velocity × 0.25, commanded
+    /// ω_z, commanded (v_x, v_y), cos of the two feet's gait phases, q − q0 (29), q̇ × 0.05 (29),
+    /// projected gravity, sin of the phases: 100 values; 1 s gait period, right foot half a
+    /// period behind, both at π while standing.
+    HolosomaLoco,
 }
 
 /// Frame of the angular velocity and projected gravity in the observation.
@@ -370,6 +415,79 @@ pub struct G1TaskConfig {
     pub termination: TerminationConfig,
     /// Domain randomisation.
     pub domain: DomainConfig,
+    /// The robot model the task simulates (default: `"full"`; training configs use
+    /// `"training"`: hands welded, feet-only collisions, see `hexo_robot::training`).
+    /// Evaluation always runs the full model.
+    pub model: hexo_robot::ModelDetail,
+    /// The gait clock (observation and contact-schedule rewards).
+    pub gait: GaitConfig,
+    /// Start each env at a random step of its episode on a reset of the whole batch, so
+    /// time-outs do not all fall on the same step (rsl_rl's `init_at_random_ep_len`)
+    /// (default: `false`; evaluation turns it off).
+    pub random_initial_step: bool,
+    /// Penalty weights ramped with episode length.
+    pub penalty_curriculum: PenaltyCurriculumConfig,
+}
+
+/// The per-foot gait clock: phase `φ ∈ [0, 1)` advancing at `1 / period_s` while a motion is
+/// commanded, the right foot `offset` behind the left; a foot's stance is `φ < stance_ratio`.
+/// While standing or squatting the clock is held at mid-stance for both feet.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GaitConfig {
+    /// Gait period, s (default: `0.8`, unitree_rl_gym's G1).
+    pub period_s: f64,
+    /// Phase offset of the right foot (default: `0.5`).
+    pub offset: f64,
+    /// Stance fraction of the period (default: `0.55`).
+    pub stance_ratio: f64,
+    /// Swing-foot sole height target of `feet_swing_height`, m (default: `0.08`).
+    pub swing_height: f64,
+}
+
+impl Default for GaitConfig {
+    fn default() -> Self {
+        Self {
+            period_s: 0.8,
+            offset: 0.5,
+            stance_ratio: 0.55,
+            swing_height: 0.08,
+        }
+    }
+}
+
+/// Negative reward terms weighted by a factor `s ∈ [min_scale, 1]` that grows while episodes
+/// last and shrinks when they get short (holosoma's penalty curriculum): checked every
+/// `check_steps` policy steps of the batch over the episodes finished since.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PenaltyCurriculumConfig {
+    /// Switch (default: `false`: penalties at full weight).
+    pub enabled: bool,
+    /// Initial and smallest factor (default: `0.1`).
+    pub min_scale: f64,
+    /// Factor applied per level up / divided per level down (default: `1.05`).
+    pub step: f64,
+    /// Level up when the mean finished-episode length exceeds this fraction of the full length
+    /// (default: `0.8`).
+    pub up_fraction: f64,
+    /// Level down when it is below this fraction (default: `0.4`).
+    pub down_fraction: f64,
+    /// Check period, policy steps of the batch (default: `48`).
+    pub check_steps: usize,
+}
+
+impl Default for PenaltyCurriculumConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            min_scale: 0.1,
+            step: 1.05,
+            up_fraction: 0.8,
+            down_fraction: 0.4,
+            check_steps: 48,
+        }
+    }
 }
 
 impl Default for G1TaskConfig {
@@ -385,6 +503,10 @@ impl Default for G1TaskConfig {
             rewards: RewardConfig::default(),
             termination: TerminationConfig::default(),
             domain: DomainConfig::default(),
+            model: hexo_robot::ModelDetail::Full,
+            gait: GaitConfig::default(),
+            random_initial_step: false,
+            penalty_curriculum: PenaltyCurriculumConfig::default(),
         }
     }
 }
@@ -440,6 +562,16 @@ pub struct ObsConfig {
     pub noise_ang_vel: f64,
     /// Noise half-width on `g_b` (default: `0.05`).
     pub noise_gravity: f64,
+    /// Append the gait clock `[sin 2πφ_l, cos 2πφ_l, sin 2πφ_r, cos 2πφ_r]` to each frame
+    /// (default: `false`).
+    pub gait_clock: bool,
+    /// The observation layout (default: `"hexo"`; `"holosoma-loco"` runs holosoma's ONNX
+    /// locomotion policies through the same evaluation).
+    pub kind: ObsKind,
+    /// Normalise actor and critic observations by running mean and standard deviation (kept
+    /// in the checkpoint as `obs_norm.*` / `critic_norm.*`, folded into the first layer for
+    /// deployment) (default: `false`).
+    pub normalize: bool,
 }
 
 impl Default for ObsConfig {
@@ -460,6 +592,9 @@ impl Default for ObsConfig {
             noise_dof_vel: 2.0,
             noise_ang_vel: 0.5,
             noise_gravity: 0.05,
+            gait_clock: false,
+            normalize: false,
+            kind: ObsKind::Hexo,
         }
     }
 }
@@ -475,6 +610,25 @@ pub struct ActionConfig {
     pub scale: f64,
     /// Actions are clipped to ±this before scaling (default: `100.0`).
     pub clip: f64,
+    /// The pose actions are offsets from, SDK order, 29 values (default: empty = the joint
+    /// table's `q0`; external policies bring their own).
+    pub default_pose: Vec<f64>,
+    /// PD stiffness per body joint, SDK order (default: empty = the table's policy gains).
+    pub kp: Vec<f64>,
+    /// PD damping per body joint, SDK order (default: empty = the table's policy gains).
+    pub kd: Vec<f64>,
+}
+
+impl ActionConfig {
+    /// The action offset pose: [`ActionConfig::default_pose`] or the table's `q0`.
+    #[must_use]
+    pub fn q0(&self) -> [f64; hexo_robot::NUM_BODY_JOINTS] {
+        let mut q = hexo_robot::joints::default_pose();
+        if self.default_pose.len() == q.len() {
+            q.copy_from_slice(&self.default_pose);
+        }
+        q
+    }
 }
 
 impl Default for ActionConfig {
@@ -483,6 +637,9 @@ impl Default for ActionConfig {
             joints: ActionJoints::Legs,
             scale: 0.25,
             clip: 100.0,
+            default_pose: Vec::new(),
+            kp: Vec::new(),
+            kd: Vec::new(),
         }
     }
 }
@@ -549,6 +706,20 @@ pub struct UpperBodyConfig {
     /// New targets every this many seconds; the applied target moves smoothly to it over the
     /// interval (default: `1.0`).
     pub interval_s: f64,
+    /// What counts as success for the curriculum (default: `"tracking"`, HOMIE's).
+    pub advance_on: CurriculumSignal,
+}
+
+/// The success signal of the upper-body curriculum.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CurriculumSignal {
+    /// Mean `tracking_x_vel` term over finished episodes, normalised by the full episode length
+    /// (HOMIE): the ratio waits for velocity tracking.
+    Tracking,
+    /// Mean finished-episode length over the full length (survival): the arms' range grows as
+    /// soon as the robot stays up with them.
+    Survival,
 }
 
 impl Default for UpperBodyConfig {
@@ -559,6 +730,7 @@ impl Default for UpperBodyConfig {
             ratio_step: 0.05,
             success_threshold: 0.8,
             interval_s: 1.0,
+            advance_on: CurriculumSignal::Tracking,
         }
     }
 }
@@ -701,6 +873,14 @@ reward_scales! {
     action_vanish = -1.0,
     /// `Σ |q − q0|` of the legs when commanded to stand still tall (default: `-0.15`).
     stand_still = -0.15,
+    /// 1 every step the robot is up (default: `0.0`).
+    alive = 0.0,
+    /// Feet whose contact matches the gait clock's stance/swing (both in contact while the
+    /// clock is held), 0–2 (default: `0.0`; unitree_rl_gym's `contact`).
+    contact_schedule = 0.0,
+    /// `Σ_swing (z_sole − gait.swing_height)²` of feet out of contact while moving (default:
+    /// `0.0`; unitree_rl_gym's `feet_swing_height`).
+    feet_swing_height = 0.0,
 }
 
 /// Fall detection (`rl-controller.md` §10, plus a pelvis-drop test).

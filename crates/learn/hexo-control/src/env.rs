@@ -34,7 +34,7 @@ pub struct Observations {
 }
 
 /// Why an episode ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum EpisodeEnd {
     /// Reached the episode length (bootstrapped, not a failure).
     Timeout,
@@ -45,7 +45,7 @@ pub enum EpisodeEnd {
 }
 
 /// Summary of one finished episode.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeSummary {
     /// Environment index.
     pub env: usize,
@@ -115,6 +115,13 @@ pub struct TaskState {
     pub curriculum_ratio: f64,
     /// Policy steps taken by this env batch so far (drives the curriculum check).
     pub common_step: u64,
+    /// Weight factor of the negative reward terms (penalty curriculum; 1 without one).
+    #[serde(default = "one")]
+    pub penalty_scale: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// Batched environments.

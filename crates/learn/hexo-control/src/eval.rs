@@ -35,6 +35,8 @@ pub struct EvalConfig {
     /// Upper-body motion range `r` during the evaluation (default: `1.0`, the full range the
     /// goals are stated for; lower values show what a partly trained curriculum handles).
     pub arm_range: f64,
+    /// Squat roles among the commands (default: `true`; `false` = walking and standing only).
+    pub squat: bool,
 }
 
 impl Default for EvalConfig {
@@ -49,6 +51,7 @@ impl Default for EvalConfig {
             push_interval_s: 4.0,
             push_velocity: 0.5,
             arm_range: 1.0,
+            squat: true,
         }
     }
 }
@@ -71,6 +74,11 @@ pub fn eval_task_config(
     t.domain.push_interval_s = e.push_interval_s;
     t.domain.push_velocity = e.push_velocity;
     t.upper_body.curriculum = false;
+    t.commands.squatting = t.commands.squatting && e.squat;
+    // The sim-to-sim check: whatever model trained, the full robot is evaluated.
+    t.model = hexo_robot::ModelDetail::Full;
+    t.random_initial_step = false;
+    t.penalty_curriculum.enabled = false;
     if real_robot_setup {
         t.physics_dt = 0.002;
         t.decimation = 10;

@@ -38,10 +38,13 @@ pub mod env;
 pub mod envs;
 mod error;
 pub mod eval;
+#[cfg(feature = "onnx-policy")]
+pub mod external;
 pub mod g1;
 #[cfg(feature = "train")]
 pub mod learn;
 pub mod mirror;
+pub mod norm;
 pub mod onnx;
 pub mod play;
 pub mod runtime;

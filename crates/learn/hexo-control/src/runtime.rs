@@ -144,6 +144,38 @@ impl Mlp {
         Ok(Self { layers, activation })
     }
 
+    /// Folds an input normalisation `x̂ = (x − mean) / std` into the first layer, so the MLP
+    /// takes raw inputs: `W' = W / std` (per input), `b' = b − W' mean`.
+    ///
+    /// # Errors
+    /// [`ControlError::SizeMismatch`] when the statistics do not have the input width.
+    #[allow(clippy::cast_possible_truncation)]
+    pub fn fold_input_normalisation(
+        &mut self,
+        mean: &[f32],
+        std: &[f32],
+    ) -> Result<(), ControlError> {
+        let Some(l) = self.layers.first_mut() else {
+            return Ok(());
+        };
+        if mean.len() != l.in_dim || std.len() != l.in_dim {
+            return Err(ControlError::SizeMismatch {
+                what: "observation normalisation",
+                expected: l.in_dim,
+                got: mean.len().min(std.len()),
+            });
+        }
+        for i in 0..l.in_dim {
+            let inv = 1.0 / f64::from(std[i]);
+            for o in 0..l.out_dim {
+                let w = &mut l.w_t[i * l.out_dim + o];
+                *w = (f64::from(*w) * inv) as f32;
+                l.bias[o] = (f64::from(l.bias[o]) - f64::from(*w) * f64::from(mean[i])) as f32;
+            }
+        }
+        Ok(())
+    }
+
     /// Input width.
     #[must_use]
     pub fn in_dim(&self) -> usize {
@@ -235,7 +267,12 @@ impl ActorRuntime {
         let dir = CheckpointDir::resolve(path)?;
         let cfg = dir.load_config()?;
         let (tensors, _) = read_tensors(&dir.model())?;
-        let mlp = Mlp::from_tensors(&tensors, "actor", cfg.network.activation, &dir.model())?;
+        let mut mlp = Mlp::from_tensors(&tensors, "actor", cfg.network.activation, &dir.model())?;
+        // A checkpoint trained with observation normalisation carries its statistics.
+        let get = |n: &str| tensors.iter().find(|t| t.name == n);
+        if let (Some(mean), Some(std)) = (get("obs_norm.mean"), get("obs_norm.std")) {
+            mlp.fold_input_normalisation(&mean.data, &std.data)?;
+        }
         Ok((Self::new(mlp), cfg))
     }
 
@@ -263,6 +300,7 @@ pub struct G1Controller {
     history: Vec<f32>,
     frame: Vec<f32>,
     action: Vec<f32>,
+    clock: crate::g1::GaitClock,
     fresh: bool,
 }
 
@@ -304,6 +342,7 @@ impl G1Controller {
             actor,
             task: task.clone(),
             layout,
+            clock: crate::g1::GaitClock::default(),
             fresh: true,
         })
     }
@@ -311,6 +350,7 @@ impl G1Controller {
     /// Forget the history (the next step starts a new episode).
     pub fn reset(&mut self) {
         self.fresh = true;
+        self.clock = crate::g1::GaitClock::default();
         self.action.iter_mut().for_each(|a| *a = 0.0);
     }
 
@@ -336,6 +376,16 @@ impl G1Controller {
             cmd,
             &self.action,
             None::<&mut rand_chacha::ChaCha8Rng>,
+            &mut self.frame,
+        );
+        if !self.fresh {
+            // The task advances the clock after each policy step's physics.
+            self.clock
+                .advance(&self.task.gait, cmd, self.task.policy_dt());
+        }
+        crate::g1::obs::write_clock(
+            &self.layout,
+            &self.clock.observation(&self.task.gait, cmd),
             &mut self.frame,
         );
         if self.fresh {

@@ -65,7 +65,7 @@ fn short_training_improves_the_return_and_is_deterministic() {
         let mut before = tr.policy().actor_runtime().unwrap();
         let r0 = eval_return(&mut before, c);
         let mut returns = Vec::new();
-        tr.train(|s| returns.push(s.mean_return)).unwrap();
+        tr.train(|_, s| returns.push(s.mean_return)).unwrap();
         let mut after = tr.policy().actor_runtime().unwrap();
         (r0, eval_return(&mut after, c), returns)
     };
@@ -113,7 +113,7 @@ fn checkpoints_round_trip_and_a_killed_run_resumes() {
     c.train.max_iterations = 4;
     c.train.save_interval = 2;
     let mut tr = Trainer::new(&c, env(&c), Some(dir.path())).unwrap();
-    tr.train(|_| {}).unwrap();
+    tr.train(|_, _| {}).unwrap();
     let weights = tr.policy().to_named_tensors().unwrap();
     let lr = tr.state().learning_rate;
     // "Kill" it: drop the trainer, then resume from the run directory.
@@ -144,7 +144,7 @@ fn checkpoints_round_trip_and_a_killed_run_resumes() {
     });
     let b: Vec<f32> = Vec::try_from(&t.flatten(0, -1)).unwrap();
     assert!((a[0] - b[0]).abs() < 1e-6 && (a[1] - b[1]).abs() < 1e-6);
-    re.train(|_| {}).unwrap();
+    re.train(|_, _| {}).unwrap();
     assert_eq!(re.state().iteration, 6);
     let log = std::fs::read_to_string(dir.path().join("train_log.csv")).unwrap();
     assert_eq!(
@@ -215,4 +215,44 @@ fn non_finite_gradients_skip_the_update() {
         stats.batch
     );
     assert_ne!(ac.to_named_tensors().unwrap(), before);
+}
+
+#[test]
+fn a_resumed_run_continues_bit_for_bit() {
+    let _g = lock();
+    let mut c = tiny_config();
+    c.train.max_iterations = 6;
+    c.train.save_interval = 2;
+    // Uninterrupted.
+    let a = tempfile::tempdir().unwrap();
+    let mut tr = Trainer::new(&c, env(&c), Some(a.path())).unwrap();
+    tr.train(|_, _| {}).unwrap();
+    let straight = tr.policy().to_named_tensors().unwrap();
+    let straight_state = tr.state().clone();
+    drop(tr);
+    // Stopped at iteration 4, resumed to 6.
+    let b = tempfile::tempdir().unwrap();
+    let c4 = ControllerConfig {
+        train: hexo_control::config::TrainConfig {
+            max_iterations: 4,
+            ..c.train.clone()
+        },
+        ..c.clone()
+    };
+    let mut tr = Trainer::new(&c4, env(&c4), Some(b.path())).unwrap();
+    tr.train(|_, _| {}).unwrap();
+    drop(tr);
+    let mut re = Trainer::resume(&c, env(&c), b.path(), Some(b.path())).unwrap();
+    re.train(|_, _| {}).unwrap();
+    assert_eq!(re.policy().to_named_tensors().unwrap(), straight);
+    assert_eq!(re.state().learning_rate, straight_state.learning_rate);
+    assert_eq!(re.state().env_steps, straight_state.env_steps);
+    let log = |d: &std::path::Path| std::fs::read_to_string(d.join("train_log.csv")).unwrap();
+    // The logged statistics continue unchanged too (timings differ: compare the first columns).
+    let cols = |s: String| -> Vec<String> {
+        s.lines()
+            .map(|l| l.split(',').take(16).collect::<Vec<_>>().join(","))
+            .collect()
+    };
+    assert_eq!(cols(log(a.path())), cols(log(b.path())));
 }

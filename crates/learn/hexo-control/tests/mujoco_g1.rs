@@ -376,3 +376,100 @@ fn training_survives_diverged_simulations() {
     }
     assert!(tr.state().diverged >= 4, "{:?}", tr.state());
 }
+
+/// The training model (hands welded, feet-only collisions) stands on its feet like the full one:
+/// same mass, the floor carries it on the feet alone, fewer degrees of freedom and contacts, and
+/// a body that reaches the floor still counts as one.
+#[test]
+fn the_training_model_stands_like_the_full_one_with_fewer_dofs_and_contacts() {
+    let Some(desc) = desc() else { return };
+    let mut task = at_rest_task();
+    let full = G1Physics::new(&desc, &task, 0).unwrap();
+    task.model = hexo_robot::ModelDetail::Training;
+    let phys = G1Physics::new(&desc, &task, 0).unwrap();
+    assert!(phys.nominal.robot_indices().unwrap().hands.is_none());
+    assert_eq!(phys.nominal.nv(), 6 + NUM_BODY_JOINTS, "hands welded");
+    assert!(full.nominal.nv() > phys.nominal.nv());
+    assert!(
+        (phys.robot_mass() - full.robot_mass()).abs() < 1e-9,
+        "welding keeps the mass: {} vs {}",
+        phys.robot_mass(),
+        full.robot_mass()
+    );
+    let mut sim = MujocoG1::new(&phys);
+    let q0 = default_pose();
+    sim.reset(&InitialState { q: q0, yaw: 0.0 }, &DomainSample::nominal())
+        .unwrap();
+    assert!(sim.lowest_point().abs() < 1e-9);
+    let s = stand(&mut sim, 1.5, &q0);
+    let fz: f64 = s.feet.iter().map(|f| f.contact_force_world.z).sum();
+    let mg = phys.robot_mass() * G;
+    assert!((fz - mg).abs() < 0.03 * mg, "Σ F_z {fz:.1} N vs m g {mg:.1} N");
+    assert_eq!(s.body_contact_force, 0.0);
+    // Box–plane contacts only: at most 4 corners per foot (the full model: 7 capsules a foot).
+    let ncon = sim.data.mj.contact().len();
+    assert!((2..=8).contains(&ncon), "{ncon} contacts");
+    let h = s.pelvis_height();
+    assert!((0.74..0.80).contains(&h), "h {h}");
+    // Unactuated, it falls, and the fall is a body contact (the explicit floor pairs).
+    let mut g = PdGains::from_table();
+    g.kp = [0.0; NUM_BODY_JOINTS];
+    let mut tau = [0.0; NUM_BODY_JOINTS];
+    let mut st = RobotState::standing(0.75);
+    let mut touched = false;
+    for _ in 0..1500 {
+        sim.read_state(&mut st);
+        pd_torques(&g, &q0, &st.q, &st.qd, &mut tau);
+        if sim.step(&tau, &q0).is_err() {
+            break;
+        }
+        sim.read_state(&mut st);
+        touched |= st.body_contact_force > 10.0;
+    }
+    assert!(touched, "a falling robot presses a body on the floor");
+}
+
+/// The recipe's config (training model, gait clock, normalised single-frame observation,
+/// penalty curriculum) trains for a few real iterations on the G1 without a NaN, and the
+/// checkpoint's actor, normalisation folded in, acts as the trainer's does.
+#[cfg(feature = "train")]
+#[test]
+fn the_cpu_recipe_runs_its_first_iterations_and_its_checkpoint_deploys() {
+    let Some(desc) = desc() else { return };
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/g1_cpu.toml");
+    let mut cfg = ControllerConfig::load(std::path::Path::new(path)).unwrap();
+    assert_eq!(cfg.task.model, hexo_robot::ModelDetail::Training);
+    cfg.network.actor_hidden = vec![64, 64];
+    cfg.network.critic_hidden = vec![64, 64];
+    cfg.train.num_envs = 8;
+    cfg.train.steps_per_env = 16;
+    cfg.train.max_iterations = 2;
+    cfg.train.save_interval = 2;
+    cfg.train.torch_threads = 1;
+    cfg.train.env_threads = 1;
+    let phys = G1Physics::new(&desc, &cfg.task, 0).unwrap();
+    let env = phys.vec_env(&cfg.task, cfg.train.num_envs, 1).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut tr = hexo_control::learn::Trainer::new(&cfg, env, Some(dir.path())).unwrap();
+    let mut stats = Vec::new();
+    tr.train(|_, s| stats.push(s.clone())).unwrap();
+    for s in &stats {
+        assert!(
+            s.update.surrogate.is_finite() && s.update.value_loss.is_finite(),
+            "{s:?}"
+        );
+        assert_eq!(s.update.nan_skips, 0);
+    }
+    // The runtime (normalisation folded into the first layer) equals the trainer's actor.
+    let (mut rt, loaded) = hexo_control::runtime::ActorRuntime::load(dir.path()).unwrap();
+    assert!(loaded.task.obs.normalize && loaded.task.obs.gait_clock);
+    let mine = tr.actor_runtime().unwrap();
+    let layout = hexo_control::g1::ObsLayout::new(&cfg.task);
+    let obs: Vec<f32> = (0..layout.obs_dim).map(|i| ((i * 7) % 11) as f32 * 0.1 - 0.5).collect();
+    let (mut a, mut b) = (vec![0.0; 12], vec![0.0; 12]);
+    rt.act(&obs, &mut a);
+    mine.act_batch(&obs, &mut b);
+    for (x, y) in a.iter().zip(&b) {
+        assert!((x - y).abs() < 1e-4, "{a:?} vs {b:?}");
+    }
+}

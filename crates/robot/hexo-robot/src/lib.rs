@@ -31,6 +31,7 @@ pub mod kinematics;
 pub mod meshes;
 pub mod scene;
 pub mod sensors;
+pub mod training;
 pub mod xml;
 
 use std::path::PathBuf;
@@ -41,7 +42,7 @@ pub use joints::{
     NUM_BODY_JOINTS, NUM_HAND_JOINTS, Side,
 };
 pub use kinematics::RobotKinematics;
-pub use scene::{BodyActuation, RenderMeshes, Scene, SceneConfig};
+pub use scene::{BodyActuation, ModelDetail, RenderMeshes, Scene, SceneConfig};
 pub use sensors::CAMERAS;
 
 /// Errors of the robot description.

@@ -78,6 +78,21 @@ pub struct SceneConfig {
     /// Largest offscreen image (width, height) the scene must render (default: the largest
     /// camera resolution).
     pub offscreen: (usize, usize),
+    /// Full model or the simplified training model (default: [`ModelDetail::Full`]).
+    pub detail: ModelDetail,
+}
+
+/// How much of the robot the scene simulates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelDetail {
+    /// Every joint and collision geom (evaluation, tasks, the demo, the bridge's simulated robot).
+    #[default]
+    Full,
+    /// The locomotion-training model ([`crate::training`]): hands welded (no finger joints,
+    /// actuators or mimic equalities), feet-only collisions plus a few frictionless pairs, Newton
+    /// solver at 10 iterations / 20 line-search steps. About 2–3× faster per physics step.
+    Training,
 }
 
 impl Default for SceneConfig {
@@ -94,6 +109,7 @@ impl Default for SceneConfig {
             extra_assets: Vec::new(),
             extra_worldbody: Vec::new(),
             offscreen,
+            detail: ModelDetail::Full,
         }
     }
 }
@@ -113,6 +129,10 @@ pub struct Scene {
 /// [`RobotError`] when render meshes cannot be prepared.
 pub fn generate(desc: &RobotDescription, cfg: &SceneConfig) -> Result<Scene, RobotError> {
     let mut root = desc.root.clone();
+    let training = cfg.detail == ModelDetail::Training;
+    if training {
+        crate::training::simplify_body_tree(&mut root);
+    }
     let mesh_dir: PathBuf = match cfg.render_meshes {
         RenderMeshes::Full => desc.mesh_dir.clone(),
         RenderMeshes::Decimated => meshes::ensure_render_meshes(
@@ -218,7 +238,7 @@ pub fn generate(desc: &RobotDescription, cfg: &SceneConfig) -> Result<Scene, Rob
         );
         names.push(j.name.to_owned());
     }
-    for h in &HAND_JOINTS {
+    for h in HAND_JOINTS.iter().filter(|_| !training) {
         actuator.children.push(
             Element::new("position")
                 .attr("name", h.name)
@@ -232,7 +252,9 @@ pub fn generate(desc: &RobotDescription, cfg: &SceneConfig) -> Result<Scene, Rob
     }
 
     let mut equality = Element::new("equality");
-    equality.children.extend(crate::inspire::mimic_equalities());
+    if !training {
+        equality.children.extend(crate::inspire::mimic_equalities());
+    }
 
     let mut sensor = Element::new("sensor");
     sensor.children.extend(desc.sensors.iter().cloned());
@@ -257,13 +279,34 @@ pub fn generate(desc: &RobotDescription, cfg: &SceneConfig) -> Result<Scene, Rob
         );
     }
 
-    let tree = desc.kinematic_tree()?;
+    let tree = if training {
+        RobotDescription {
+            root: root.clone(),
+            ..desc.clone()
+        }
+        .kinematic_tree()?
+    } else {
+        desc.kinematic_tree()?
+    };
     let key = stand_keyframe(&tree, cfg.stand_height);
 
     let mut default = Element::new("default");
     default.children.extend(desc.defaults.iter().cloned());
     let mut contact = Element::new("contact");
     contact.children.extend(desc.contact.iter().cloned());
+    if training && cfg.floor {
+        contact.children.extend(crate::training::contact_pairs("floor"));
+    }
+    let mut option = Element::new("option")
+        .attr("timestep", format!("{}", cfg.timestep))
+        .attr("integrator", "implicitfast")
+        .attr("cone", "pyramidal");
+    if training {
+        option = option
+            .attr("solver", "Newton")
+            .attr("iterations", "10")
+            .attr("ls_iterations", "20");
+    }
 
     let doc = Element::new("mujoco")
         .attr("model", "hexo_g1_inspire")
@@ -273,12 +316,7 @@ pub fn generate(desc: &RobotDescription, cfg: &SceneConfig) -> Result<Scene, Rob
                 .attr("meshdir", mesh_dir.to_string_lossy().into_owned())
                 .attr("autolimits", "true"),
         )
-        .child(
-            Element::new("option")
-                .attr("timestep", format!("{}", cfg.timestep))
-                .attr("integrator", "implicitfast")
-                .attr("cone", "pyramidal"),
-        )
+        .child(option)
         .child(
             Element::new("visual")
                 .child(

@@ -88,6 +88,7 @@ impl<'m> SelfCollision<'m> {
         }
         self.data.set_body_q(&body)?;
         let idx = self.data.model().robot_indices()?.clone();
+        let hands = idx.hands.as_ref().ok_or(SimError::NoHands)?;
         {
             let qpos = self.data.mj.qpos_mut();
             for (i, h) in HAND_JOINTS.iter().enumerate() {
@@ -97,7 +98,7 @@ impl<'m> SelfCollision<'m> {
                         index: NUM_BODY_JOINTS + i,
                     });
                 }
-                qpos[idx.hand_qpos[i]] = v.clamp(h.lower, h.upper);
+                qpos[hands.qpos[i]] = v.clamp(h.lower, h.upper);
             }
             for &(j, f, ratio) in &self.mimic {
                 qpos[j] = ratio * qpos[f];

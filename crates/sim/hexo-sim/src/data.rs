@@ -284,9 +284,9 @@ impl<'m> SimData<'m> {
     /// # Errors
     /// [`SimError::NotARobotScene`].
     pub fn hand_q(&self) -> Result<[f64; NUM_HAND_JOINTS], SimError> {
-        let idx = self.indices()?;
+        let hands = self.indices()?.hands.as_ref().ok_or(SimError::NoHands)?;
         let qpos = self.mj.qpos();
-        Ok(idx.hand_qpos.map(|a| qpos[a]))
+        Ok(hands.qpos.map(|a| qpos[a]))
     }
 
     /// Sets the 29 body actuator controls (position targets in rad, or torques in N·m for
@@ -311,9 +311,9 @@ impl<'m> SimData<'m> {
     /// Sets the 12 hand targets in rad (clamped to the joint ranges).
     ///
     /// # Errors
-    /// [`SimError::NotARobotScene`], [`SimError::NonFiniteControl`].
+    /// [`SimError::NotARobotScene`], [`SimError::NoHands`], [`SimError::NonFiniteControl`].
     pub fn set_hand_ctrl(&mut self, q: &[f64; NUM_HAND_JOINTS]) -> Result<(), SimError> {
-        let idx = self.indices()?;
+        let idx = self.indices()?.hands.as_ref().ok_or(SimError::NoHands)?;
         if let Some(i) = q.iter().position(|v| !v.is_finite()) {
             return Err(SimError::NonFiniteControl {
                 index: NUM_BODY_JOINTS + i,
@@ -321,7 +321,7 @@ impl<'m> SimData<'m> {
         }
         let ctrl = self.mj.ctrl_mut();
         for (i, h) in HAND_JOINTS.iter().enumerate() {
-            ctrl[idx.hand_ctrl[i]] = q[i].clamp(h.lower, h.upper);
+            ctrl[idx.ctrl[i]] = q[i].clamp(h.lower, h.upper);
         }
         Ok(())
     }

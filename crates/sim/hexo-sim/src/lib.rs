@@ -38,7 +38,7 @@ pub mod render;
 use std::path::PathBuf;
 
 pub use data::{BadState, BadStateKind, Health, SimData, StepStatus};
-pub use model::{MUJOCO_VERSION, RobotIndices, SimModel};
+pub use model::{HandIndices, MUJOCO_VERSION, RobotIndices, SimModel};
 pub use mujoco_rs::prelude::MjtObjBase as ObjKind;
 pub use rays::MujocoCaster;
 /// MuJoCo's own data type on a model, for baselines that bypass hexo's wrapper.
@@ -72,6 +72,10 @@ pub enum SimError {
     /// An operation that needs a robot scene on another scene.
     #[error("this scene was not generated from the robot description")]
     NotARobotScene,
+    /// The robot's hands are welded in this model (the training model): no hand joints to read
+    /// or command.
+    #[error("the hands are welded in this model (training model): no hand joints")]
+    NoHands,
     /// A named object does not exist.
     #[error("no {kind} named {name}")]
     UnknownName {

@@ -14,6 +14,15 @@ use crate::SimError;
 /// The MuJoCo version hexo is built and tested against.
 pub const MUJOCO_VERSION: &str = "3.17.0";
 
+/// Where the active hand joints sit in MuJoCo's arrays.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HandIndices {
+    /// qpos address of each active hand joint, `HAND_JOINTS` order.
+    pub qpos: [usize; NUM_HAND_JOINTS],
+    /// ctrl index of each hand actuator, `HAND_JOINTS` order.
+    pub ctrl: [usize; NUM_HAND_JOINTS],
+}
+
 /// Where the robot's joints, bodies and sensors sit in MuJoCo's arrays.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RobotIndices {
@@ -23,10 +32,9 @@ pub struct RobotIndices {
     pub body_dof: [usize; NUM_BODY_JOINTS],
     /// ctrl index of each body joint's actuator, SDK order.
     pub body_ctrl: [usize; NUM_BODY_JOINTS],
-    /// qpos address of each active hand joint, `HAND_JOINTS` order.
-    pub hand_qpos: [usize; NUM_HAND_JOINTS],
-    /// ctrl index of each hand actuator, `HAND_JOINTS` order.
-    pub hand_ctrl: [usize; NUM_HAND_JOINTS],
+    /// The Inspire hands' joints and actuators; `None` in a model with welded hands
+    /// (`hexo_robot::ModelDetail::Training`).
+    pub hands: Option<HandIndices>,
     /// qpos address of the free base joint (position xyz, quaternion wxyz).
     pub base_qpos: usize,
     /// qvel address of the free base joint (linear velocity in world, angular in the pelvis frame).
@@ -195,13 +203,19 @@ fn robot_indices(m: &MjModel) -> Result<RobotIndices, SimError> {
         body_dof[i] = dofadr[jid] as usize;
         body_ctrl[i] = id(MjtObjBase::mjOBJ_ACTUATOR, j.name)?;
     }
-    let mut hand_qpos = [0; NUM_HAND_JOINTS];
-    let mut hand_ctrl = [0; NUM_HAND_JOINTS];
-    for (i, h) in HAND_JOINTS.iter().enumerate() {
-        let jid = id(MjtObjBase::mjOBJ_JOINT, h.name)?;
-        hand_qpos[i] = qposadr[jid] as usize;
-        hand_ctrl[i] = id(MjtObjBase::mjOBJ_ACTUATOR, h.name)?;
-    }
+    // A model without the first hand joint has welded hands; one with it must have them all.
+    let hands = if m.name_to_id(MjtObjBase::mjOBJ_JOINT, HAND_JOINTS[0].name).is_some() {
+        let mut qpos = [0; NUM_HAND_JOINTS];
+        let mut ctrl = [0; NUM_HAND_JOINTS];
+        for (i, h) in HAND_JOINTS.iter().enumerate() {
+            let jid = id(MjtObjBase::mjOBJ_JOINT, h.name)?;
+            qpos[i] = qposadr[jid] as usize;
+            ctrl[i] = id(MjtObjBase::mjOBJ_ACTUATOR, h.name)?;
+        }
+        Some(HandIndices { qpos, ctrl })
+    } else {
+        None
+    };
     let base = id(MjtObjBase::mjOBJ_JOINT, "floating_base_joint")?;
     let cameras = hexo_robot::CAMERAS
         .iter()
@@ -211,8 +225,7 @@ fn robot_indices(m: &MjModel) -> Result<RobotIndices, SimError> {
         body_qpos,
         body_dof,
         body_ctrl,
-        hand_qpos,
-        hand_ctrl,
+        hands,
         base_qpos: qposadr[base] as usize,
         base_dof: dofadr[base] as usize,
         pelvis: id(MjtObjBase::mjOBJ_BODY, "pelvis")?,

@@ -235,6 +235,7 @@ impl VecEnv for PointMassEnv {
         TaskState {
             curriculum_ratio: 1.0,
             common_step: self.common_step,
+            penalty_scale: 1.0,
         }
     }
 

@@ -22,12 +22,13 @@ use rayon::prelude::*;
 use super::command::{Command, Role, sample_command};
 use super::curriculum::{Curriculum, UpperBodyTargets};
 use super::domain::{DomainSample, initial_joints};
-use super::obs::{ObsLayout, fill_history, push_history, write_critic, write_frame};
+use super::gait::GaitClock;
+use super::obs::{ObsLayout, fill_history, push_history, write_critic, write_policy_frame};
 use super::pd::{PdGains, pd_torques};
 use super::reward::{RewardInputs, check_fall, reward_terms, weighted_reward};
 use super::state::RobotState;
 use crate::ControlError;
-use crate::config::{G1TaskConfig, REWARD_TERMS};
+use crate::config::{CurriculumSignal, G1TaskConfig, REWARD_TERMS};
 use crate::env::{
     EnvMirror, EnvSpec, EpisodeEnd, EpisodeSummary, Observations, StepResult, TaskState,
     TrackingSample, VecEnv,
@@ -106,6 +107,7 @@ struct Slot<S> {
     state: RobotState,
     cmd: Command,
     steps_since_cmd: u32,
+    clock: GaitClock,
     upper: UpperBodyTargets,
     domain: DomainSample,
     gains: PdGains,
@@ -144,8 +146,12 @@ pub struct G1VecEnv<S: G1Sim> {
     slots: Vec<Slot<S>>,
     curriculum: Curriculum,
     common_step: u64,
-    /// `tracking_x_vel` term sums / max steps of the episodes finished since the last check.
+    /// Curriculum success values of the episodes finished since the last check.
     success: Vec<f64>,
+    /// Penalty weight factor (penalty curriculum).
+    penalty_scale: f64,
+    /// Lengths (fraction of the full episode) of the episodes finished since the last penalty check.
+    penalty_lengths: Vec<f64>,
     pool: Option<rayon::ThreadPool>,
 }
 
@@ -192,6 +198,7 @@ impl<S: G1Sim> G1VecEnv<S> {
                 state: RobotState::standing(cfg.commands.stand_height),
                 cmd: Command::stand(cfg.commands.stand_height),
                 steps_since_cmd: 0,
+                clock: GaitClock::default(),
                 upper: UpperBodyTargets::new(&layout.upper_joints, cfg.upper_body.interval_s),
                 domain: DomainSample::nominal(),
                 gains: PdGains::from_table(),
@@ -216,6 +223,12 @@ impl<S: G1Sim> G1VecEnv<S> {
             curriculum: Curriculum::new(&cfg.upper_body),
             common_step: 0,
             success: Vec::new(),
+            penalty_scale: if cfg.penalty_curriculum.enabled {
+                cfg.penalty_curriculum.min_scale
+            } else {
+                1.0
+            },
+            penalty_lengths: Vec::new(),
             pool,
         })
     }
@@ -266,6 +279,12 @@ impl<S: G1Sim> Slot<S> {
         let nv = self.sim.physics_variants();
         self.domain = DomainSample::sample(&cfg.domain, nv, cfg.decimation, &mut self.rng);
         let mut gains = PdGains::from_table();
+        if cfg.action.kp.len() == NUM_BODY_JOINTS {
+            gains.kp.copy_from_slice(&cfg.action.kp);
+        }
+        if cfg.action.kd.len() == NUM_BODY_JOINTS {
+            gains.kd.copy_from_slice(&cfg.action.kd);
+        }
         for i in 0..NUM_BODY_JOINTS {
             gains.kp[i] *= self.domain.kp_factor[i];
             gains.kd[i] *= self.domain.kd_factor[i];
@@ -279,8 +298,9 @@ impl<S: G1Sim> Slot<S> {
         self.sim.read_state(&mut self.state);
         self.cmd = sample_command(&cfg.commands, cfg.obs.command_vy, &mut self.rng);
         self.steps_since_cmd = 0;
+        self.clock = GaitClock::default();
         self.upper.reset(r, &mut self.rng);
-        self.q_des = default_pose();
+        self.q_des = cfg.action.q0();
         self.upper.write(&mut self.q_des);
         self.action.iter_mut().for_each(|v| *v = 0.0);
         self.last_action.iter_mut().for_each(|v| *v = 0.0);
@@ -300,12 +320,13 @@ impl<S: G1Sim> Slot<S> {
     /// The current observation frame without sensor noise (history seed, critic input).
     fn noiseless_frame(&self, cfg: &G1TaskConfig, layout: &ObsLayout) -> Vec<f32> {
         let mut frame = vec![0.0; layout.frame_dim];
-        write_frame(
-            &cfg.obs,
+        write_policy_frame(
+            cfg,
             layout,
             &self.state,
             &self.cmd,
             &self.action,
+            &self.clock,
             None::<&mut ChaCha8Rng>,
             &mut frame,
         );
@@ -327,7 +348,7 @@ impl<S: G1Sim> Slot<S> {
         r: f64,
         actions: &[f32],
     ) -> Result<(), SimError> {
-        let q0 = default_pose();
+        let q0 = cfg.action.q0();
         let mut new_q_des = self.q_des;
         for (k, &j) in layout.action_joints.iter().enumerate() {
             new_q_des[j] = q0[j] + cfg.action.scale * f64::from(actions[k]);
@@ -373,6 +394,7 @@ impl<S: G1Sim> Slot<S> {
         cfg: &G1TaskConfig,
         layout: &ObsLayout,
         r: f64,
+        penalty: f64,
         raw: &[f32],
     ) -> Result<SlotOut, ControlError> {
         let clip = cfg.action.clip as f32;
@@ -396,6 +418,7 @@ impl<S: G1Sim> Slot<S> {
             Err(SimError::Backend(m)) => return Err(ControlError::Sim { env: 0, message: m }),
         };
         self.steps += 1;
+        self.clock.advance(&cfg.gait, &self.cmd, dt);
         let mut reward = 0.0;
         let mut done = false;
         let mut timeout = false;
@@ -444,10 +467,12 @@ impl<S: G1Sim> Slot<S> {
                 contacts,
                 first_contact,
                 air_time: air_at_touchdown,
+                scheduled_stance: self.clock.stance(&cfg.gait, &self.cmd),
+                swing_height: cfg.gait.swing_height,
             };
             let terms = reward_terms(&cfg.rewards, &inputs);
             let mut scaled = vec![0.0; terms.len()];
-            reward = weighted_reward(&cfg.rewards.scales, &terms, dt, &mut scaled);
+            reward = weighted_reward(&cfg.rewards.scales, &terms, dt, penalty, &mut scaled);
             if cfg.rewards.only_positive {
                 reward = reward.max(0.0);
             }
@@ -504,12 +529,13 @@ impl<S: G1Sim> Slot<S> {
             } else {
                 None
             };
-            write_frame(
-                &cfg.obs,
+            write_policy_frame(
+                cfg,
                 layout,
                 &self.state,
                 &self.cmd,
                 &self.action,
+                &self.clock,
                 rng,
                 &mut frame,
             );
@@ -544,6 +570,10 @@ impl<S: G1Sim> VecEnv for G1VecEnv<S> {
     }
 
     fn reset(&mut self, seed: u64) -> Result<Observations, ControlError> {
+        // A reset of the whole batch starts the curriculum checks afresh (what a resumed run
+        // does too: these are not part of the checkpoint).
+        self.success.clear();
+        self.penalty_lengths.clear();
         let r = self.curriculum.ratio;
         let cfg = self.cfg.clone();
         let layout = self.layout.clone();
@@ -561,6 +591,9 @@ impl<S: G1Sim> VecEnv for G1VecEnv<S> {
                         env: i,
                         message: e.to_string(),
                     })?;
+                    if cfg.random_initial_step {
+                        s.steps = s.rng.random_range(0..cfg.max_episode_steps());
+                    }
                     Ok((s.history.clone(), s.critic(&cfg, &layout)))
                 })
                 .collect()
@@ -586,6 +619,7 @@ impl<S: G1Sim> VecEnv for G1VecEnv<S> {
             });
         }
         let r = self.curriculum.ratio;
+        let penalty = self.penalty_scale;
         let cfg = self.cfg.clone();
         let layout = self.layout.clone();
         let mut slots = std::mem::take(&mut self.slots);
@@ -595,7 +629,7 @@ impl<S: G1Sim> VecEnv for G1VecEnv<S> {
                 .zip(actions.par_chunks_exact(n_a))
                 .enumerate()
                 .map(|(i, (s, a))| {
-                    s.step(&cfg, &layout, r, a).map_err(|e| match e {
+                    s.step(&cfg, &layout, r, penalty, a).map_err(|e| match e {
                         ControlError::Sim { message, .. } => ControlError::Sim { env: i, message },
                         other => other,
                     })
@@ -630,13 +664,31 @@ impl<S: G1Sim> VecEnv for G1VecEnv<S> {
             res.tracking.push(o.tracking);
             if let Some(mut f) = o.finished {
                 f.env = i;
-                if x_scale != 0.0 {
-                    self.success.push(f.terms[x_vel] / x_scale / max_steps);
+                match self.cfg.upper_body.advance_on {
+                    CurriculumSignal::Tracking if x_scale != 0.0 => {
+                        self.success.push(f.terms[x_vel] / x_scale / max_steps);
+                    }
+                    CurriculumSignal::Tracking => {}
+                    CurriculumSignal::Survival => self.success.push(f.length as f64 / max_steps),
                 }
+                self.penalty_lengths.push(f.length as f64 / max_steps);
                 res.finished.push(f);
             }
         }
         self.common_step += 1;
+        let pc = &self.cfg.penalty_curriculum;
+        if pc.enabled
+            && self.common_step.is_multiple_of(pc.check_steps.max(1) as u64)
+            && !self.penalty_lengths.is_empty()
+        {
+            let mean = self.penalty_lengths.iter().sum::<f64>() / self.penalty_lengths.len() as f64;
+            if mean > pc.up_fraction {
+                self.penalty_scale = (self.penalty_scale * pc.step).min(1.0);
+            } else if mean < pc.down_fraction {
+                self.penalty_scale = (self.penalty_scale / pc.step).max(pc.min_scale);
+            }
+            self.penalty_lengths.clear();
+        }
         // Curriculum check once per episode length (HOMIE's `common_step_counter % max_episode_length`).
         if self
             .common_step
@@ -663,11 +715,18 @@ impl<S: G1Sim> VecEnv for G1VecEnv<S> {
         TaskState {
             curriculum_ratio: self.curriculum.ratio,
             common_step: self.common_step,
+            penalty_scale: self.penalty_scale,
         }
     }
 
     fn set_task_state(&mut self, state: TaskState) {
         self.curriculum.ratio = state.curriculum_ratio.clamp(0.0, 1.0);
         self.common_step = state.common_step;
+        self.penalty_scale = if self.cfg.penalty_curriculum.enabled {
+            state.penalty_scale.clamp(self.cfg.penalty_curriculum.min_scale, 1.0)
+        } else {
+            1.0
+        };
     }
 }
+

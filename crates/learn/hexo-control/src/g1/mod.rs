@@ -9,6 +9,7 @@ pub mod command;
 pub mod curriculum;
 pub mod domain;
 mod env;
+pub mod gait;
 #[cfg(feature = "mujoco")]
 pub mod mujoco;
 pub mod obs;
@@ -19,5 +20,6 @@ pub mod state;
 pub use command::{Command, Role};
 pub use domain::{DomainSample, PhysicsSample};
 pub use env::{G1Sim, G1VecEnv, InitialState, SimError};
+pub use gait::GaitClock;
 pub use obs::ObsLayout;
 pub use state::{FootState, RobotState};

@@ -116,8 +116,15 @@ impl G1Ids {
 pub fn scene_config(task: &G1TaskConfig, render_meshes: RenderMeshes) -> SceneConfig {
     SceneConfig {
         timestep: task.physics_dt,
-        actuation: BodyActuation::LegTorque,
+        // Policies that drive every joint (external whole-body locomotion policies) get torque
+        // motors on all of them, with their own gains in the task's PD law.
+        actuation: if task.action.joints == crate::config::ActionJoints::All {
+            BodyActuation::Torque
+        } else {
+            BodyActuation::LegTorque
+        },
         render_meshes,
+        detail: task.model,
         ..SceneConfig::default()
     }
 }
@@ -395,22 +402,26 @@ impl<'m> MujocoG1<'m> {
         self.data.set_body_q(&init.q).map_err(be)?;
         let ids = &self.phys.ids;
         let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), init.yaw);
-        let hand_qpos = self.phys.nominal.robot_indices().map_err(be)?.hand_qpos;
+        let hands = self.phys.nominal.robot_indices().map_err(be)?.hands.clone();
         {
             let qpos = self.data.mj.qpos_mut();
             let a = ids.base_qpos;
             qpos[a..a + 3].copy_from_slice(&[0.0, 0.0, 0.0]);
             qpos[a + 3..a + 7].copy_from_slice(&[rot.w, rot.i, rot.j, rot.k]);
-            for (adr, h) in hand_qpos.iter().zip(&HAND_JOINTS) {
-                qpos[*adr] = h.lower;
+            if let Some(hands) = &hands {
+                for (adr, h) in hands.qpos.iter().zip(&HAND_JOINTS) {
+                    qpos[*adr] = h.lower;
+                }
             }
         }
         self.data.mj.qvel_mut().iter_mut().for_each(|v| *v = 0.0);
         self.data.mj.forward_kinematics();
         let low = self.lowest_point();
         self.data.mj.qpos_mut()[ids.base_qpos + 2] = -low;
-        let open = HAND_JOINTS.map(|h| h.lower);
-        self.data.set_hand_ctrl(&open).map_err(be)?;
+        if hands.is_some() {
+            let open = HAND_JOINTS.map(|h| h.lower);
+            self.data.set_hand_ctrl(&open).map_err(be)?;
+        }
         let mut u = init.q;
         for (i, t) in ids.torque_joints.iter().enumerate() {
             if *t {

@@ -21,7 +21,7 @@ use rand::Rng;
 
 use super::command::Command;
 use super::state::RobotState;
-use crate::config::{ActionJoints, G1TaskConfig, ImuFrame, ObsConfig};
+use crate::config::{ActionJoints, G1TaskConfig, ImuFrame, ObsConfig, ObsKind};
 use crate::env::EnvMirror;
 use crate::mirror::MirrorMap;
 
@@ -42,7 +42,17 @@ pub struct ObsLayout {
     pub action_joints: Vec<usize>,
     /// The other body joints (upper-body targets), SDK indices.
     pub upper_joints: Vec<usize>,
+    /// The frame ends with the 4 gait-clock values.
+    pub gait_clock: bool,
+    /// The observation layout.
+    pub kind: ObsKind,
 }
+
+/// Width of holosoma's G1 locomotion observation.
+pub const HOLOSOMA_OBS_DIM: usize = 100;
+
+/// Length of the gait-clock block.
+pub const CLOCK_DIM: usize = 4;
 
 /// Extra critic values after the frame: base velocity (3), height (1), contacts (2).
 pub const CRITIC_EXTRA: usize = 6;
@@ -57,6 +67,7 @@ impl ObsLayout {
             .filter(|(_, j)| match cfg.action.joints {
                 ActionJoints::Legs => j.group == JointGroup::Leg,
                 ActionJoints::LegsWaist => matches!(j.group, JointGroup::Leg | JointGroup::Waist),
+                ActionJoints::All => true,
             })
             .map(|(i, _)| i)
             .collect();
@@ -64,7 +75,17 @@ impl ObsLayout {
             .filter(|i| !action_joints.contains(i))
             .collect();
         let command_dim = if cfg.obs.command_vy { 4 } else { 3 };
-        let frame_dim = command_dim + 6 + 2 * NUM_BODY_JOINTS + action_joints.len();
+        let gait_clock = cfg.obs.gait_clock && cfg.obs.kind == ObsKind::Hexo;
+        let frame_dim = match cfg.obs.kind {
+            ObsKind::Hexo => {
+                command_dim
+                    + 6
+                    + 2 * NUM_BODY_JOINTS
+                    + action_joints.len()
+                    + if gait_clock { CLOCK_DIM } else { 0 }
+            }
+            ObsKind::HolosomaLoco => HOLOSOMA_OBS_DIM,
+        };
         let history = cfg.obs.history.max(1);
         Self {
             command_dim,
@@ -74,6 +95,8 @@ impl ObsLayout {
             critic_obs_dim: frame_dim + CRITIC_EXTRA,
             action_joints,
             upper_joints,
+            gait_clock,
+            kind: cfg.obs.kind,
         }
     }
 
@@ -88,6 +111,12 @@ impl ObsLayout {
     /// # Errors
     /// When the driven joints are not closed under mirroring (never for the built-in sets).
     pub fn mirror(&self) -> Result<EnvMirror, crate::ControlError> {
+        if self.kind != ObsKind::Hexo {
+            return Err(crate::ControlError::Config {
+                origin: "task.obs.kind".into(),
+                message: "mirror maps exist for hexo's own observation only".into(),
+            });
+        }
         let cmd = if self.command_dim == 4 {
             MirrorMap::signs(&[1.0, -1.0, -1.0, 1.0])
         } else {
@@ -95,14 +124,25 @@ impl ObsLayout {
         };
         let joints = MirrorMap::body_joints();
         let action = MirrorMap::joint_subset(&self.action_joints)?;
-        let frame = MirrorMap::concat(&[
+        // Clock: the feet swap.
+        let clock = MirrorMap {
+            perm: vec![2, 3, 0, 1],
+            sign: vec![1.0; 4],
+        };
+        let ang = MirrorMap::angular_velocity();
+        let grav = MirrorMap::velocity(); // gravity: (x, −y, z)
+        let mut blocks = vec![
             &cmd,
-            &MirrorMap::angular_velocity(),
-            &MirrorMap::velocity(), // gravity: (x, −y, z)
+            &ang,
+            &grav,
             &joints,
             &joints,
             &action,
-        ]);
+        ];
+        if self.gait_clock {
+            blocks.push(&clock);
+        }
+        let frame = MirrorMap::concat(&blocks);
         let contacts = MirrorMap {
             perm: vec![1, 0],
             sign: vec![1.0, 1.0],
@@ -180,7 +220,22 @@ pub fn write_frame<R: Rng + ?Sized>(
     for &a in last_action {
         put(f64::from(a), out);
     }
-    debug_assert_eq!(k, layout.frame_dim);
+    debug_assert_eq!(
+        k + if layout.gait_clock { CLOCK_DIM } else { 0 },
+        layout.frame_dim
+    );
+}
+
+/// Writes the gait clock into the last [`CLOCK_DIM`] values of a frame (nothing when the
+/// layout has no clock).
+#[allow(clippy::cast_possible_truncation)]
+pub fn write_clock(layout: &ObsLayout, clock: &[f64; CLOCK_DIM], frame: &mut [f32]) {
+    if layout.gait_clock {
+        let n = layout.frame_dim;
+        for (o, c) in frame[n - CLOCK_DIM..n].iter_mut().zip(clock) {
+            *o = *c as f32;
+        }
+    }
 }
 
 /// Writes the critic observation: the noise-free `frame` then base velocity, height, contacts.
@@ -219,5 +274,70 @@ pub fn push_history(history: &mut [f32], frame: &[f32]) {
 pub fn fill_history(history: &mut [f32], frame: &[f32]) {
     for chunk in history.chunks_exact_mut(frame.len()) {
         chunk.copy_from_slice(frame);
+    }
+}
+
+/// Writes the policy's observation frame for the configured [`ObsKind`]: hexo's frame with the
+/// gait clock, or holosoma's locomotion observation. `noise` as in [`write_frame`].
+#[allow(clippy::cast_possible_truncation, clippy::too_many_arguments)]
+pub fn write_policy_frame<R: Rng + ?Sized>(
+    cfg: &G1TaskConfig,
+    layout: &ObsLayout,
+    s: &RobotState,
+    cmd: &Command,
+    last_action: &[f32],
+    clock: &super::gait::GaitClock,
+    noise: Option<&mut R>,
+    out: &mut [f32],
+) {
+    match layout.kind {
+        ObsKind::Hexo => {
+            write_frame(&cfg.obs, layout, s, cmd, last_action, noise, out);
+            write_clock(layout, &clock.observation(&cfg.gait, cmd), out);
+        }
+        ObsKind::HolosomaLoco => {
+            write_holosoma_frame(cfg, s, cmd, last_action, clock, noise, out);
+        }
+    }
+}
+
+/// holosoma's `loco-g1-29dof` observation (see [`ObsKind::HolosomaLoco`]).
+#[allow(clippy::cast_possible_truncation)]
+fn write_holosoma_frame<R: Rng + ?Sized>(
+    cfg: &G1TaskConfig,
+    s: &RobotState,
+    cmd: &Command,
+    last_action: &[f32],
+    clock: &super::gait::GaitClock,
+    mut noise: Option<&mut R>,
+    out: &mut [f32],
+) {
+    let o = &cfg.obs;
+    let mut u = |half: f64| -> f64 {
+        match noise.as_deref_mut() {
+            Some(r) if half > 0.0 && o.noise => r.random_range(-half..=half),
+            _ => 0.0,
+        }
+    };
+    let q0 = cfg.action.q0();
+    let (w, g) = imu_signals(o, s);
+    let phases = clock.phases(&cfg.gait, cmd).unwrap_or([0.5, 0.5]);
+    let mut v: Vec<f64> = Vec::with_capacity(HOLOSOMA_OBS_DIM);
+    v.extend(last_action.iter().map(|a| f64::from(*a)));
+    v.extend(w.iter().map(|x| (x + u(o.noise_ang_vel)) * 0.25));
+    v.push(cmd.yaw_rate);
+    v.extend([cmd.vx, cmd.vy]);
+    v.extend(phases.map(|p| (std::f64::consts::TAU * p).cos()));
+    v.extend(
+        s.q.iter()
+            .zip(&q0)
+            .map(|(q, q0)| q - q0 + u(o.noise_dof_pos)),
+    );
+    v.extend(s.qd.iter().map(|qd| (qd + u(o.noise_dof_vel)) * 0.05));
+    v.extend(g.iter().map(|x| x + u(o.noise_gravity)));
+    v.extend(phases.map(|p| (std::f64::consts::TAU * p).sin()));
+    debug_assert_eq!(v.len(), HOLOSOMA_OBS_DIM);
+    for (d, x) in out.iter_mut().zip(v) {
+        *d = x as f32;
     }
 }

@@ -44,6 +44,10 @@ pub struct RewardInputs<'a> {
     pub first_contact: [bool; 2],
     /// Air time of each foot before this step's touchdown, s.
     pub air_time: [f64; 2],
+    /// Feet the gait clock schedules for stance (both while the clock is held).
+    pub scheduled_stance: [bool; 2],
+    /// Swing-foot sole height target, m.
+    pub swing_height: f64,
 }
 
 fn band(d: f64, lo: f64, hi: f64) -> f64 {
@@ -234,15 +238,35 @@ pub fn reward_terms(cfg: &RewardConfig, inp: &RewardInputs<'_>) -> Vec<f64> {
         forces,
         vanish,
         stand_still,
+        1.0,
+        (0..2)
+            .filter(|&k| inp.contacts[k] == inp.scheduled_stance[k])
+            .count() as f64,
+        if moving {
+            (0..2)
+                .filter(|&k| !inp.contacts[k])
+                .map(|k| sq(s.feet[k].world_from_sole.translation.z - inp.swing_height))
+                .sum()
+        } else {
+            0.0
+        },
     ]
 }
 
-/// `Σ scale_k · dt · term_k`; also writes each scaled term into `scaled` (same order).
+/// `Σ scale_k · dt · term_k`, negative scales multiplied by `penalty` (the penalty
+/// curriculum's factor, 1 without one); also writes each scaled term into `scaled` (same order).
 #[must_use]
-pub fn weighted_reward(scales: &RewardScales, terms: &[f64], dt: f64, scaled: &mut [f64]) -> f64 {
+pub fn weighted_reward(
+    scales: &RewardScales,
+    terms: &[f64],
+    dt: f64,
+    penalty: f64,
+    scaled: &mut [f64],
+) -> f64 {
     let mut total = 0.0;
     for ((o, s), t) in scaled.iter_mut().zip(scales.as_array()).zip(terms) {
-        *o = s * dt * t;
+        let w = if s < 0.0 { s * penalty } else { s };
+        *o = w * dt * t;
         total += *o;
     }
     total
@@ -309,6 +333,8 @@ mod tests {
             contacts: [true, true],
             first_contact: [false, false],
             air_time: [0.0, 0.0],
+            scheduled_stance: [true, true],
+            swing_height: 0.08,
         }
     }
 

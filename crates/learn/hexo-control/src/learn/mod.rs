@@ -4,6 +4,8 @@
 pub mod adam;
 pub mod policy;
 pub mod ppo;
+#[cfg(feature = "mujoco")]
+pub mod sim2sim;
 mod trainer;
 
 pub use policy::ActorCritic;

@@ -80,6 +80,18 @@ impl ActorCritic {
             nn::Init::Const(cfg.init_noise_std.max(1e-6).ln()),
         );
         let critic = mlp(&(root / "critic"), critic_obs_dim, &cfg.critic_hidden, 1);
+        if (cfg.actor_output_init_scale - 1.0).abs() > f64::EPSILON
+            && let Some(last) = actor.last()
+        {
+            tch::no_grad(|| {
+                let mut w = last.ws.shallow_clone();
+                let _ = w.g_mul_scalar_(cfg.actor_output_init_scale);
+                if let Some(b) = &last.bs {
+                    let mut b = b.shallow_clone();
+                    let _ = b.zero_();
+                }
+            });
+        }
         Self {
             vs,
             actor,

@@ -13,7 +13,8 @@ use super::ppo::{Mirrors, PpoLearner, Rollout, UpdateStats};
 use crate::ControlError;
 use crate::checkpoint::{self, CheckpointData, CheckpointDir, TrainState, read_tensors};
 use crate::config::{ControllerConfig, DeviceChoice};
-use crate::env::{EpisodeEnd, EpisodeSummary, Observations, VecEnv};
+use crate::env::{EnvMirror, EpisodeEnd, EpisodeSummary, Observations, VecEnv};
+use crate::norm::RunningNorm;
 
 /// What one iteration did (shown live and written to `train_log.csv`).
 #[derive(Clone, Debug, PartialEq)]
@@ -60,6 +61,9 @@ pub struct Trainer<E: VecEnv> {
     terms: Vec<&'static str>,
     run_dir: Option<PathBuf>,
     rollout: Rollout,
+    /// Running statistics of the actor and critic observations (`task.obs.normalize`).
+    norms: Option<(RunningNorm, RunningNorm)>,
+    host_mirror: Option<EnvMirror>,
 }
 
 static INTEROP: std::sync::Once = std::sync::Once::new();
@@ -124,7 +128,14 @@ impl<E: VecEnv> Trainer<E> {
             device,
         );
         let adam = Adam::new(policy.named_variables());
-        let mirrors = env.mirror().map(|m| Mirrors::new(&m, device));
+        let host_mirror = env.mirror();
+        let mirrors = host_mirror.as_ref().map(|m| Mirrors::new(m, device));
+        let norms = (cfg.env == crate::config::EnvKind::G1 && cfg.task.obs.normalize).then(|| {
+            (
+                RunningNorm::new(spec.obs_dim),
+                RunningNorm::new(spec.critic_obs_dim),
+            )
+        });
         let obs = env.reset(cfg.seed)?;
         let terms = env.reward_terms();
         if let Some(d) = run_dir {
@@ -141,6 +152,7 @@ impl<E: VecEnv> Trainer<E> {
                 nan_skips: 0,
                 diverged: 0,
                 seed: cfg.seed,
+                recent: Vec::new(),
             },
             lr: cfg.ppo.learning_rate,
             cfg: cfg.clone(),
@@ -153,7 +165,25 @@ impl<E: VecEnv> Trainer<E> {
             terms,
             run_dir: run_dir.map(Path::to_path_buf),
             rollout: Rollout::default(),
+            norms,
+            host_mirror,
         })
+    }
+
+    /// A synchronisation point, taken after every checkpoint and on resume: all envs restart
+    /// from a seed derived from the iteration and libtorch's generator is reseeded, so a run
+    /// resumed from a checkpoint continues exactly as the uninterrupted run did.
+    ///
+    /// # Errors
+    /// Env-reset errors.
+    fn sync(&mut self) -> Result<(), ControlError> {
+        let it = self.state.iteration as u64;
+        let seed = self.cfg.seed.wrapping_add(it.wrapping_mul(0x9E37_79B9));
+        #[allow(clippy::cast_possible_wrap)]
+        tch::manual_seed(seed as i64);
+        self.obs = self.env.reset(seed)?;
+        self.state.seed = seed;
+        Ok(())
     }
 
     /// Resumes from a checkpoint (weights, optimiser moments, learning rate, counters,
@@ -172,14 +202,32 @@ impl<E: VecEnv> Trainer<E> {
         let mut tr = Self::new(cfg, env, run_dir)?;
         let (model, _) = read_tensors(&dir.model())?;
         tr.policy.load_named_tensors(&model, &dir.model())?;
+        if let Some((o, c)) = tr.norms.as_mut() {
+            match (
+                RunningNorm::from_tensors(&model, "obs_norm"),
+                RunningNorm::from_tensors(&model, "critic_norm"),
+            ) {
+                (Some(a), Some(b)) if a.dim() == o.dim() && b.dim() == c.dim() => {
+                    *o = a;
+                    *c = b;
+                }
+                _ => {
+                    return Err(ControlError::checkpoint(
+                        &dir.model(),
+                        "the config normalises observations but the checkpoint has no \
+                         obs_norm/critic_norm statistics of the right width",
+                    ));
+                }
+            }
+        }
         let (opt, meta) = read_tensors(&dir.optimizer())?;
         tr.adam.load_state(&opt, &meta, &dir.optimizer())?;
         let st = dir.load_state()?;
         tr.lr = st.learning_rate;
         tr.env.set_task_state(st.task);
-        let seed = st.seed.wrapping_add(st.iteration as u64);
-        tr.obs = tr.env.reset(seed)?;
-        tr.state = TrainState { seed, ..st };
+        tr.recent = st.recent.iter().cloned().collect();
+        tr.state = st;
+        tr.sync()?;
         tracing::info!(
             "resumed {} at iteration {}",
             dir.0.display(),
@@ -221,8 +269,10 @@ impl<E: VecEnv> Trainer<E> {
         let mut diverged = 0;
         let std = self.policy.std().detach();
         for _ in 0..self.cfg.train.steps_per_env {
+            // The network sees normalised observations; `self.obs` stays raw.
+            let seen = self.normalised_obs(true);
             #[allow(clippy::cast_possible_wrap)]
-            let o = Tensor::from_slice(&self.obs.obs)
+            let o = Tensor::from_slice(&seen.obs)
                 .reshape([n as i64, spec.obs_dim as i64])
                 .to_device(dev);
             let actions = tch::no_grad(|| {
@@ -234,8 +284,8 @@ impl<E: VecEnv> Trainer<E> {
             });
             let a_host = Vec::<f32>::try_from(&actions.to_device(Device::Cpu).flatten(0, -1))?;
             let res = self.env.step(&a_host)?;
-            ro.obs.extend_from_slice(&self.obs.obs);
-            ro.critic_obs.extend_from_slice(&self.obs.critic_obs);
+            ro.obs.extend_from_slice(&seen.obs);
+            ro.critic_obs.extend_from_slice(&seen.critic_obs);
             ro.actions.extend_from_slice(&a_host);
             ro.rewards.extend_from_slice(&res.rewards);
             ro.dones.extend_from_slice(&res.dones);
@@ -253,7 +303,7 @@ impl<E: VecEnv> Trainer<E> {
             }
             self.obs = res.obs;
         }
-        ro.last_critic_obs.clone_from(&self.obs.critic_obs);
+        ro.last_critic_obs = self.normalised_obs(false).critic_obs;
         let collect_s = t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
         let mut learner = PpoLearner {
@@ -308,14 +358,50 @@ impl<E: VecEnv> Trainer<E> {
         })
     }
 
+    /// The current observations as the networks see them: normalised (after adding them,
+    /// with their mirror images, to the running statistics when `update`), or as they are
+    /// without normalisation.
+    fn normalised_obs(&mut self, update: bool) -> Observations {
+        let mut out = self.obs.clone();
+        let Some((o, c)) = self.norms.as_mut() else {
+            return out;
+        };
+        if update {
+            let m = self.host_mirror.as_ref();
+            o.update(&self.obs.obs, m.map(|m| &m.obs));
+            c.update(&self.obs.critic_obs, m.map(|m| &m.critic_obs));
+        }
+        o.normalise(&mut out.obs);
+        c.normalise(&mut out.critic_obs);
+        out
+    }
+
+    /// The actor as a plain-Rust runtime on raw observations (normalisation folded in).
+    ///
+    /// # Errors
+    /// [`ControlError::Torch`], [`ControlError::SizeMismatch`].
+    pub fn actor_runtime(&self) -> Result<crate::runtime::ActorRuntime, ControlError> {
+        let mut rt = self.policy.actor_runtime()?;
+        if let Some((o, _)) = &self.norms {
+            #[allow(clippy::cast_possible_truncation)]
+            let (mean, std): (Vec<f32>, Vec<f32>) = (
+                o.mean.iter().map(|v| *v as f32).collect(),
+                o.std().iter().map(|v| *v as f32).collect(),
+            );
+            rt.mlp.fold_input_normalisation(&mean, &std)?;
+        }
+        Ok(crate::runtime::ActorRuntime::new(rt.mlp))
+    }
+
     /// Runs until `train.max_iterations`, saving every `save_interval` and at the end, logging
-    /// each iteration to `train_log.csv` and to `on_iter`.
+    /// each iteration to `train_log.csv` and to `on_iter` (which also gets the trainer, e.g.
+    /// for a periodic evaluation of [`Trainer::actor_runtime`]).
     ///
     /// # Errors
     /// Env, checkpoint and I/O errors.
     pub fn train(
         &mut self,
-        mut on_iter: impl FnMut(&IterationStats),
+        mut on_iter: impl FnMut(&Self, &IterationStats),
     ) -> Result<Option<CheckpointDir>, ControlError> {
         let mut csv = match &self.run_dir {
             Some(d) => Some(CsvLog::open(&d.join("train_log.csv"), &self.terms)?),
@@ -327,12 +413,15 @@ impl<E: VecEnv> Trainer<E> {
             if let Some(c) = csv.as_mut() {
                 c.write(&st)?;
             }
-            on_iter(&st);
+            on_iter(self, &st);
             let every = self.cfg.train.save_interval.max(1);
             if self.run_dir.is_some()
                 && (st.iteration % every == 0 || st.iteration == self.cfg.train.max_iterations)
             {
                 last = self.save()?;
+            }
+            if st.iteration % every == 0 {
+                self.sync()?;
             }
         }
         Ok(last)
@@ -357,12 +446,21 @@ impl<E: VecEnv> Trainer<E> {
                 format!("{:?}", self.cfg.network.activation).to_lowercase(),
             ),
         ]);
+        let mut model = self.policy.to_named_tensors()?;
+        if let Some((o, c)) = &self.norms {
+            model.extend(o.to_tensors("obs_norm"));
+            model.extend(c.to_tensors("critic_norm"));
+        }
+        let state = TrainState {
+            recent: self.recent.iter().cloned().collect(),
+            ..self.state.clone()
+        };
         let data = CheckpointData {
-            model: self.policy.to_named_tensors()?,
+            model,
             model_meta,
             optimizer,
             optimizer_meta,
-            state: &self.state,
+            state: &state,
             config: &self.cfg,
         };
         checkpoint::save(
