@@ -622,13 +622,20 @@ fn bench(
         physics.model_bytes() as f64 / 1e6,
         physics.num_variants()
     );
-    // Baseline: the backend alone (PD at q0 on one simulation, no task logic), one thread.
+    // Baseline: the backend alone (PD at q0 on one simulation, no task logic), one thread, on
+    // the config's model and on the full model (fingers, every collision geom) beside it.
+    let mut full_task = task.clone();
+    full_task.model = hexo_robot::ModelDetail::Full;
+    let full = G1Physics::load_default(&full_task, cfg.seed)?;
     let mut raw = hexo_control::g1::mujoco::MujocoG1::new(&physics);
+    let mut raw_full = hexo_control::g1::mujoco::MujocoG1::new(&full);
     let q0 = hexo_robot::joints::default_pose();
-    raw.reset(
-        &hexo_control::g1::InitialState { q: q0, yaw: 0.0 },
-        &hexo_control::g1::DomainSample::nominal(),
-    )?;
+    for r in [&mut raw, &mut raw_full] {
+        r.reset(
+            &hexo_control::g1::InitialState { q: q0, yaw: 0.0 },
+            &hexo_control::g1::DomainSample::nominal(),
+        )?;
+    }
     let gains = hexo_control::g1::pd::PdGains::from_table();
     let mut st = hexo_control::g1::RobotState::standing(0.75);
     let mut tau = [0.0; hexo_robot::NUM_BODY_JOINTS];
@@ -647,22 +654,25 @@ fn bench(
         ((lcg >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.6
     };
     let mut raw_rate = Vec::new();
+    let mut full_rate = Vec::new();
     let mut rates: Vec<Vec<f64>> = vec![Vec::new(); envs.len()];
     let mut actions = vec![0.0f32; n * na];
     for _ in 0..blocks {
-        let t = Instant::now();
         let k = steps * dec * 4;
-        for _ in 0..k {
-            raw.read_state(&mut st);
-            hexo_control::g1::pd::pd_torques(&gains, &q0, &st.q, &st.qd, &mut tau);
-            if raw.step(&tau, &q0).is_err() {
-                raw.reset(
-                    &hexo_control::g1::InitialState { q: q0, yaw: 0.0 },
-                    &hexo_control::g1::DomainSample::nominal(),
-                )?;
+        for (sim, out) in [(&mut raw, &mut raw_rate), (&mut raw_full, &mut full_rate)] {
+            let t = Instant::now();
+            for _ in 0..k {
+                sim.read_state(&mut st);
+                hexo_control::g1::pd::pd_torques(&gains, &q0, &st.q, &st.qd, &mut tau);
+                if sim.step(&tau, &q0).is_err() {
+                    sim.reset(
+                        &hexo_control::g1::InitialState { q: q0, yaw: 0.0 },
+                        &hexo_control::g1::DomainSample::nominal(),
+                    )?;
+                }
             }
+            out.push(k as f64 / t.elapsed().as_secs_f64());
         }
-        raw_rate.push(k as f64 / t.elapsed().as_secs_f64());
         for (slot, (_, e, _)) in rates.iter_mut().zip(envs.iter_mut()) {
             let t = Instant::now();
             for _ in 0..steps {
@@ -673,10 +683,18 @@ fn bench(
         }
     }
     let raw_med = median(&mut raw_rate);
+    let full_med = median(&mut full_rate);
     println!(
-        "  backend alone (1 thread, PD at q0): {:>9.0} physics steps/s  ({:.1} µs/step)",
+        "  backend alone, full model (baseline): {:>9.0} physics steps/s  ({:.1} µs/step)",
+        full_med,
+        1e6 / full_med
+    );
+    println!(
+        "  backend alone ({:?} model, 1 thread, PD at q0): {:>9.0} physics steps/s  ({:.1} µs/step, {:.2}× the full model)",
+        task.model,
         raw_med,
-        1e6 / raw_med
+        1e6 / raw_med,
+        raw_med / full_med
     );
     let mut one = f64::NAN;
     for ((threads, _, _), r) in envs.iter().zip(rates.iter_mut()) {

@@ -18,16 +18,16 @@ fn main() {
     for k in 0..150 {
         let r = env.step(&a).unwrap();
         if k % 10 == 0 {
-            let o = &r.obs.obs[..474];
+            let o = &r.obs.obs[..r.obs.obs.len() / 4];
             let (mi, mx) = o.iter().enumerate().fold((0, 0.0f32), |(bi, b), (i, v)| {
                 if v.abs() > b { (i, v.abs()) } else { (bi, b) }
             });
-            let c = &r.obs.critic_obs[..85];
+            let c = &r.obs.critic_obs[..r.obs.critic_obs.len() / 4];
             let cm = c.iter().fold(0.0f32, |b, v| b.max(v.abs()));
             println!(
                 "obs max |{mx:.2}| at {mi} (frame slot {}), mean |{:.3}|, critic max {cm:.2}",
                 mi % 79,
-                o.iter().map(|v| v.abs()).sum::<f32>() / 474.0
+                o.iter().map(|v| v.abs()).sum::<f32>() / o.len() as f32
             );
         }
         for i in 0..4 {

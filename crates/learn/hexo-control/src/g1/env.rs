@@ -121,6 +121,9 @@ struct Slot<S> {
     air_time: [f64; 2],
     last_contacts: [bool; 2],
     steps: usize,
+    /// The step the episode started at (non-zero after a batch reset with
+    /// `random_initial_step`): the episode has lasted `steps − start_step` steps.
+    start_step: usize,
     ret: f64,
     terms: Vec<f64>,
 }
@@ -212,6 +215,7 @@ impl<S: G1Sim> G1VecEnv<S> {
                 air_time: [0.0; 2],
                 last_contacts: [true; 2],
                 steps: 0,
+                start_step: 0,
                 ret: 0.0,
                 terms: vec![0.0; REWARD_TERMS.len()],
             })
@@ -310,6 +314,7 @@ impl<S: G1Sim> Slot<S> {
         self.air_time = [0.0; 2];
         self.last_contacts = [true; 2];
         self.steps = 0;
+        self.start_step = 0;
         self.ret = 0.0;
         self.terms.iter_mut().for_each(|v| *v = 0.0);
         let frame = self.noiseless_frame(cfg, layout);
@@ -494,7 +499,7 @@ impl<S: G1Sim> Slot<S> {
             finished = Some(EpisodeSummary {
                 env: 0,
                 ret: self.ret,
-                length: self.steps,
+                length: self.steps - self.start_step,
                 end,
                 terms: self.terms.clone(),
             });
@@ -593,6 +598,7 @@ impl<S: G1Sim> VecEnv for G1VecEnv<S> {
                     })?;
                     if cfg.random_initial_step {
                         s.steps = s.rng.random_range(0..cfg.max_episode_steps());
+                        s.start_step = s.steps;
                     }
                     Ok((s.history.clone(), s.critic(&cfg, &layout)))
                 })
@@ -664,14 +670,21 @@ impl<S: G1Sim> VecEnv for G1VecEnv<S> {
             res.tracking.push(o.tracking);
             if let Some(mut f) = o.finished {
                 f.env = i;
+                // Survival: a time-out is a full episode survived (even one that started at a
+                // random step), a fall the fraction of the full length it lasted.
+                let survived = if f.end == EpisodeEnd::Timeout {
+                    1.0
+                } else {
+                    f.length as f64 / max_steps
+                };
                 match self.cfg.upper_body.advance_on {
                     CurriculumSignal::Tracking if x_scale != 0.0 => {
                         self.success.push(f.terms[x_vel] / x_scale / max_steps);
                     }
                     CurriculumSignal::Tracking => {}
-                    CurriculumSignal::Survival => self.success.push(f.length as f64 / max_steps),
+                    CurriculumSignal::Survival => self.success.push(survived),
                 }
-                self.penalty_lengths.push(f.length as f64 / max_steps);
+                self.penalty_lengths.push(survived);
                 res.finished.push(f);
             }
         }
