@@ -153,7 +153,7 @@ pub fn print_summary(eps: &[EpisodeSummary], out: &Path) {
             p.index,
             p.task.name(),
             format!("{:?}", p.side).to_lowercase(),
-            format!("{:?}", p.toy).to_lowercase(),
+            p.toy.trim_start_matches("toy_"),
             p.speed,
             e.seconds,
             e.wall_s,

@@ -41,7 +41,7 @@ pub use joints::{
     NUM_BODY_JOINTS, NUM_HAND_JOINTS, Side,
 };
 pub use kinematics::RobotKinematics;
-pub use scene::{BodyActuation, RenderMeshes, Scene, SceneConfig};
+pub use scene::{BodyActuation, Cone, ContactModel, RenderMeshes, Scene, SceneConfig};
 pub use sensors::CAMERAS;
 
 /// Errors of the robot description.

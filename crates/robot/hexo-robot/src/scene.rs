@@ -57,6 +57,60 @@ pub enum RenderMeshes {
     None,
 }
 
+/// MuJoCo's friction cone (`<option cone>`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Cone {
+    /// Pyramidal (MuJoCo's default; cheaper).
+    Pyramidal,
+    /// Elliptic (needed, with a high `impratio`, for objects held by contact alone).
+    Elliptic,
+}
+
+/// The contact model: solver cone, impedance ratio and the Inspire fingers' friction.
+///
+/// The default is the cheap model the balance controller trains with (its hands hold nothing).
+/// [`ContactModel::grasping`] is the one that lets the Inspire hands hold the PlaceToy toys by
+/// contact forces alone (`shared/reference/grasping.md`, "E30F": with the default model the duck
+/// was held in 0 of 486 grasp setups, with this one in 263; cost +47 % per step).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ContactModel {
+    /// Friction cone (default: pyramidal).
+    pub cone: Cone,
+    /// Ratio of frictional to normal constraint impedance (default: 1, MuJoCo's).
+    pub impratio: f64,
+    /// Sliding, torsional and rolling friction of the hands' collision geoms (default:
+    /// `1.0 0.02 0.001`).
+    pub hand_friction: [f64; 3],
+    /// Contact dimensionality of the hands' collision geoms (default: 4, with torsional
+    /// friction).
+    pub hand_condim: u8,
+}
+
+impl Default for ContactModel {
+    fn default() -> Self {
+        Self {
+            cone: Cone::Pyramidal,
+            impratio: 1.0,
+            hand_friction: [1.0, 0.02, 0.001],
+            hand_condim: 4,
+        }
+    }
+}
+
+impl ContactModel {
+    /// Elliptic cones, `impratio` 30, finger friction 1.5 (grasping.md's E30F; timestep kept).
+    #[must_use]
+    pub fn grasping() -> Self {
+        Self {
+            cone: Cone::Elliptic,
+            impratio: 30.0,
+            hand_friction: [1.5, 0.05, 0.002],
+            hand_condim: 4,
+        }
+    }
+}
+
 /// Scene options. Defaults: 5 ms implicitfast steps, hold gains, decimated meshes, a floor.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SceneConfig {
@@ -73,11 +127,18 @@ pub struct SceneConfig {
     pub stand_height: f64,
     /// Extra `<asset>` children (textures, materials, meshes of objects).
     pub extra_assets: Vec<Element>,
-    /// Extra `<worldbody>` children (furniture, objects, walls).
+    /// Extra `<worldbody>` children (furniture, objects, walls). They come before the robot, so
+    /// their joints come first in `qpos`.
     pub extra_worldbody: Vec<Element>,
+    /// `qpos` of the joints in [`SceneConfig::extra_worldbody`] (document order) in the standing
+    /// keyframe, e.g. `x y z qw qx qy qz` per free object (default: none).
+    pub extra_key_qpos: Vec<f64>,
     /// Largest offscreen image (width, height) the scene must render (default: the largest
     /// camera resolution).
     pub offscreen: (usize, usize),
+    /// Contact model (default: [`ContactModel::default`], pyramidal; tasks that grasp use
+    /// [`ContactModel::grasping`]).
+    pub contact: ContactModel,
 }
 
 impl Default for SceneConfig {
@@ -93,7 +154,9 @@ impl Default for SceneConfig {
             stand_height: 0.7837,
             extra_assets: Vec::new(),
             extra_worldbody: Vec::new(),
+            extra_key_qpos: Vec::new(),
             offscreen,
+            contact: ContactModel::default(),
         }
     }
 }
@@ -258,10 +321,12 @@ pub fn generate(desc: &RobotDescription, cfg: &SceneConfig) -> Result<Scene, Rob
     }
 
     let tree = desc.kinematic_tree()?;
-    let key = stand_keyframe(&tree, cfg.stand_height);
+    let mut key = stand_keyframe(&tree, cfg.stand_height);
+    key.qpos.splice(0..0, cfg.extra_key_qpos.iter().copied());
 
     let mut default = Element::new("default");
     default.children.extend(desc.defaults.iter().cloned());
+    set_hand_contact(&mut default, &cfg.contact);
     let mut contact = Element::new("contact");
     contact.children.extend(desc.contact.iter().cloned());
 
@@ -273,12 +338,16 @@ pub fn generate(desc: &RobotDescription, cfg: &SceneConfig) -> Result<Scene, Rob
                 .attr("meshdir", mesh_dir.to_string_lossy().into_owned())
                 .attr("autolimits", "true"),
         )
-        .child(
-            Element::new("option")
+        .child({
+            let o = Element::new("option")
                 .attr("timestep", format!("{}", cfg.timestep))
-                .attr("integrator", "implicitfast")
-                .attr("cone", "pyramidal"),
-        )
+                .attr("integrator", "implicitfast");
+            match cfg.contact.cone {
+                Cone::Pyramidal => o.attr("cone", "pyramidal"),
+                Cone::Elliptic => o.attr("cone", "elliptic"),
+            }
+            .attr("impratio", format!("{}", cfg.contact.impratio))
+        })
         .child(
             Element::new("visual")
                 .child(
@@ -308,6 +377,22 @@ pub fn generate(desc: &RobotDescription, cfg: &SceneConfig) -> Result<Scene, Rob
         ),
         actuators: names,
     })
+}
+
+/// Sets friction and condim in the `inspire_collision` default class.
+fn set_hand_contact(default: &mut Element, contact: &ContactModel) {
+    fn walk(e: &mut Element, contact: &ContactModel) {
+        if e.name == "default" && e.get("class") == Some("inspire_collision") {
+            for g in e.children.iter_mut().filter(|c| c.name == "geom") {
+                g.set("friction", fmt_vec(&contact.hand_friction));
+                g.set("condim", format!("{}", contact.hand_condim));
+            }
+        }
+        for c in &mut e.children {
+            walk(c, contact);
+        }
+    }
+    walk(default, contact);
 }
 
 trait Tap: Sized {

@@ -124,7 +124,7 @@ pub fn record_episodes(
     .map_err(io(&toml_path))?;
     let mut done = Vec::new();
     for k in 0..episodes {
-        let params = EpisodeParams::draw(&cfg, &rig.world().layout, task, seed, k);
+        let params = EpisodeParams::draw(&cfg, &rig.world().layout, task, seed, k)?;
         let path = out.join(format!("{}_{k:03}.mcap", task.name()));
         let s = record_episode(rig, params, &path, live, &mut |t, d| progress(k, t, d))?;
         done.push(s);

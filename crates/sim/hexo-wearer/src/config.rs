@@ -1,4 +1,7 @@
 //! The wearer's configuration (TOML, every field with its default; saved beside the recordings).
+//!
+//! How episodes vary (toy, side, position, yaw, tempo, where the wearer stands, the walk) is
+//! not here: it is the task's, shared with the robot (`hexo-tasks`' `assets/tasks/*.toml`).
 
 use hexo_exo::VirtualExoConfig;
 use hexo_exo::virtual_exo::{EncoderNoise, GloveNoise, ImuNoise};
@@ -95,47 +98,6 @@ impl LidarConfig {
     }
 }
 
-/// How episodes vary (each drawn per episode from its seed).
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct VariationConfig {
-    /// Operator speed factor range: every scripted phase lasts `nominal / speed` (default:
-    /// 0.8 … 1.25).
-    pub speed: (f64, f64),
-    /// Toy distance behind the table's front edge, m (default: 0.06 … 0.11).
-    pub toy_depth: (f64, f64),
-    /// Toy lateral distance from the wearer's centre line, m (default: 0.15 … 0.25).
-    pub toy_lateral: (f64, f64),
-    /// Toy yaw, degrees (default: −40 … 40).
-    pub toy_yaw_deg: (f64, f64),
-    /// Where the wearer stands, offset from the nominal spot along x and y, m (default: ±0.03).
-    pub stand_offset: f64,
-    /// Wearer's heading at the table, degrees (default: ±5).
-    pub stand_yaw_deg: f64,
-    /// Walk & PlaceToy: distance walked to the table, m (default: 1.8 … 2.8).
-    pub walk_distance: (f64, f64),
-    /// Walk & PlaceToy: walking speed, m/s (default: 0.5 … 0.8).
-    pub walk_speed: (f64, f64),
-    /// Walk & PlaceToy: lateral offset of the start, m (default: ±0.4).
-    pub walk_lateral: f64,
-}
-
-impl Default for VariationConfig {
-    fn default() -> Self {
-        Self {
-            speed: (0.8, 1.25),
-            toy_depth: (0.06, 0.11),
-            toy_lateral: (0.15, 0.25),
-            toy_yaw_deg: (-40.0, 40.0),
-            stand_offset: 0.03,
-            stand_yaw_deg: 5.0,
-            walk_distance: (1.8, 2.8),
-            walk_speed: (0.5, 0.8),
-            walk_lateral: 0.4,
-        }
-    }
-}
-
 /// The simulated wearer.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -157,8 +119,6 @@ pub struct WearerConfig {
     /// 0.02 °/s, encoder noise 0.5 counts, glove noise 1 %; random encoder zeros and IMU world
     /// yaws, as on a freshly assembled unit). The seed is drawn per episode.
     pub virtual_exo: VirtualExoConfig,
-    /// Episode variation (default: see [`VariationConfig`]).
-    pub variation: VariationConfig,
 }
 
 impl Default for WearerConfig {
@@ -187,7 +147,6 @@ impl Default for WearerConfig {
                 },
                 ..VirtualExoConfig::default()
             },
-            variation: VariationConfig::default(),
         }
     }
 }
@@ -253,27 +212,6 @@ impl WearerConfig {
                 "lidar.points_per_scan {} must be ≥ 100",
                 self.lidar.points_per_scan
             ));
-        }
-        let v = &self.variation;
-        for (name, (lo, hi)) in [
-            ("speed", v.speed),
-            ("toy_depth", v.toy_depth),
-            ("toy_lateral", v.toy_lateral),
-            ("toy_yaw_deg", v.toy_yaw_deg),
-            ("walk_distance", v.walk_distance),
-            ("walk_speed", v.walk_speed),
-        ] {
-            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-                return bad(format!(
-                    "variation.{name} ({lo}, {hi}) must be a finite range"
-                ));
-            }
-        }
-        if v.speed.0 <= 0.1 || v.walk_speed.0 <= 0.1 {
-            return bad("variation.speed and walk_speed must be above 0.1".into());
-        }
-        if v.walk_distance.0 < 0.5 {
-            return bad("variation.walk_distance must be at least 0.5 m".into());
         }
         self.body.validate()
     }

@@ -12,6 +12,9 @@ pub enum WearerError {
     /// MuJoCo (hexo-sim) failed: scene compilation, rendering.
     #[error(transparent)]
     Sim(#[from] hexo_sim::SimError),
+    /// The shared task description (hexo-tasks).
+    #[error(transparent)]
+    Task(#[from] hexo_tasks::TaskError),
     /// A recording could not be written.
     #[error(transparent)]
     Record(#[from] hexo_record::RecordError),

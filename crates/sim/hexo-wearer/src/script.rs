@@ -23,14 +23,13 @@ use hexo_robot::Side;
 use hexo_sensors::jet::{Jet, window, window_integral};
 use hexo_sensors::motion::{Carrier, GaitParams, Schedule, WalkPath};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 
 use crate::armik::{exo_torso_from_hand, forearm_from_hand, max_reach, solve_arm};
 use crate::body::{ArmGeometry, BodyDims};
 use crate::config::WearerConfig;
 use crate::error::WearerError;
-use crate::world::{Layout, ToyKind};
+use crate::world::Layout;
 
 /// The tasks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -64,15 +63,19 @@ impl TaskKind {
         }
     }
 
-    /// The language annotation of the episode.
+    /// The shared task description (`hexo-tasks`' `assets/tasks/NAME.toml`).
+    ///
+    /// # Errors
+    /// [`WearerError::Task`] if the built-in descriptions are broken.
+    pub fn desc(self) -> Result<&'static hexo_tasks::TaskDesc, WearerError> {
+        Ok(hexo_tasks::Library::builtin()?.task(self.name())?)
+    }
+
+    /// The language annotation of the episode: the task description's instruction (empty only
+    /// if the built-in descriptions are broken, which the tests rule out).
     #[must_use]
     pub fn text(self) -> &'static str {
-        match self {
-            TaskKind::PlaceToy => "Pick up the toy and place it in the tray.",
-            TaskKind::WalkPlaceToy => {
-                "Walk to the table, then pick up the toy and place it in the tray."
-            }
-        }
+        self.desc().map_or("", |d| d.instruction.as_str())
     }
 }
 
@@ -119,8 +122,12 @@ pub struct EpisodeParams {
     pub task: TaskKind,
     /// Side of the toy (and the hand that takes it).
     pub side: ArmSide,
-    /// Which toy.
-    pub toy: ToyKind,
+    /// Which toy (its object name in the task description).
+    pub toy: String,
+    /// Its index in the task's object set (and the world's toys).
+    pub toy_index: usize,
+    /// Height of its centre above the surface it stands on, m.
+    pub toy_half_height: f64,
     /// Toy position on the table (x, y), m.
     pub toy_xy: [f64; 2],
     /// Toy yaw, rad.
@@ -139,85 +146,53 @@ pub struct EpisodeParams {
     pub sensor_seed: u64,
 }
 
-/// SplitMix64 of the batch seed and the episode index: episode seeds that do not overlap.
-#[must_use]
-pub fn episode_seed(seed: u64, index: u32) -> u64 {
-    let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15_u64.wrapping_mul(u64::from(index) + 1));
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-fn uniform(rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)) -> f64 {
-    if hi > lo {
-        rng.random_range(lo..hi)
-    } else {
-        lo
-    }
-}
+pub use hexo_tasks::sample::episode_seed;
 
 impl EpisodeParams {
-    /// Draws episode `index` of a batch with seed `seed`.
-    #[must_use]
+    /// Draws episode `index` of a batch with seed `seed`: the shared task draw
+    /// (`hexo_tasks::TaskSample`, the same as the robot's for this seed and index), then the
+    /// wearer's own seeds from the same stream.
+    ///
+    /// # Errors
+    /// [`WearerError::Task`] if the built-in task descriptions are broken.
     pub fn draw(
-        cfg: &WearerConfig,
-        layout: &Layout,
+        _cfg: &WearerConfig,
+        _layout: &Layout,
         task: TaskKind,
         seed: u64,
         index: u32,
-    ) -> Self {
-        let s = episode_seed(seed, index);
-        let mut rng = ChaCha8Rng::seed_from_u64(s);
-        let v = &cfg.variation;
-        let side = if rng.random::<bool>() {
-            ArmSide::Left
-        } else {
-            ArmSide::Right
+    ) -> Result<Self, WearerError> {
+        let lib = hexo_tasks::Library::builtin()?;
+        let desc = lib.task(task.name())?;
+        let scene = lib.scene(&desc.scene)?;
+        let objects = lib.object_set(desc, hexo_tasks::desc::ObjectSet::Train)?;
+        let (s, mut rng) = hexo_tasks::TaskSample::draw(desc, scene, &objects, seed, index);
+        let side = match s.side {
+            Side::Left => ArmSide::Left,
+            Side::Right => ArmSide::Right,
         };
-        let toy = ToyKind::ALL[rng.random_range(0..ToyKind::ALL.len())];
-        let speed = uniform(&mut rng, v.speed);
-        let depth = uniform(&mut rng, v.toy_depth);
-        let lateral = uniform(&mut rng, v.toy_lateral);
-        let toy_yaw = uniform(&mut rng, v.toy_yaw_deg).to_radians();
-        let sg = if side == ArmSide::Left { 1.0 } else { -1.0 };
-        let off = v.stand_offset;
-        let stand = [
-            layout.stand[0] + uniform(&mut rng, (-off, off)),
-            layout.stand[1] + uniform(&mut rng, (-off, off)),
-        ];
-        let mut stand_yaw = uniform(&mut rng, (-v.stand_yaw_deg, v.stand_yaw_deg)).to_radians();
-        let toy_xy = [layout.front_edge() + depth, layout.stand[1] + sg * lateral];
-        let walk = match task {
-            TaskKind::PlaceToy => None,
-            TaskKind::WalkPlaceToy => {
-                let distance = uniform(&mut rng, v.walk_distance);
-                let wspeed = uniform(&mut rng, v.walk_speed);
-                let lat = uniform(&mut rng, (-v.walk_lateral, v.walk_lateral));
-                let dx = (distance * distance - lat * lat).max(0.25).sqrt();
-                let start = [stand[0] - dx, stand[1] + lat];
-                stand_yaw = (stand[1] - start[1]).atan2(stand[0] - start[0]);
-                Some(WalkParams {
-                    start,
-                    distance: (dx * dx + lat * lat).sqrt(),
-                    speed: wspeed,
-                })
-            }
-        };
-        Self {
+        let toy = objects[s.object_index.min(objects.len() - 1)];
+        Ok(Self {
             index,
-            seed: s,
+            seed: s.seed,
             task,
             side,
-            toy,
-            toy_xy,
-            toy_yaw,
-            speed,
-            stand,
-            stand_yaw,
-            walk,
+            toy: toy.name.clone(),
+            toy_index: s.object_index,
+            toy_half_height: toy.half_height,
+            toy_xy: s.object_xy,
+            toy_yaw: s.object_yaw,
+            speed: s.speed,
+            stand: s.stand,
+            stand_yaw: s.stand_yaw,
+            walk: s.walk.map(|w| WalkParams {
+                start: w.start,
+                distance: w.distance,
+                speed: w.speed,
+            }),
             exo_seed: rng.random(),
             sensor_seed: rng.random(),
-        }
+        })
     }
 }
 
@@ -266,8 +241,10 @@ pub struct WearerState {
     pub torso_from_head: UnitQuaternion<f64>,
     /// Legs (left, right): hip flexion, knee flexion, rad.
     pub legs: [[f64; 2]; 2],
-    /// `world_from_toy` of every toy, [`ToyKind::ALL`] order.
-    pub toys: [Isometry3<f64>; 3],
+    /// Index of the episode's toy in the world's toys (the others wait out of sight).
+    pub toy_index: usize,
+    /// `world_from_toy` of the episode's toy.
+    pub toy: Isometry3<f64>,
     /// Task phase.
     pub phase: Phase,
     /// Whether the hand holds the toy.
@@ -302,7 +279,7 @@ struct HeadKey {
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct ToyPlan {
-    kind: ToyKind,
+    kind: usize,
     initial: Isometry3<f64>,
     attach: f64,
     release: f64,
@@ -341,10 +318,6 @@ fn min_jerk(x: f64) -> f64 {
     x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
 }
 
-fn parked(i: usize) -> Isometry3<f64> {
-    #[allow(clippy::cast_precision_loss)]
-    Isometry3::translation(0.3 * i as f64, 0.0, -5.0)
-}
 
 impl Script {
     /// Builds the script of one episode.
@@ -418,7 +391,7 @@ impl Script {
             head: Vec::new(),
             walk,
             toy: ToyPlan {
-                kind: params.toy,
+                kind: params.toy_index,
                 initial: Isometry3::identity(),
                 attach: f64::INFINITY,
                 release: f64::INFINITY,
@@ -467,9 +440,10 @@ impl Script {
         };
         // The toy and the tray.
         let h = layout.table_height;
-        let kind = params.toy;
+        let kind = params.toy_index;
+        let half_height = params.toy_half_height;
         let toy0 = Isometry3::from_parts(
-            Translation3::new(params.toy_xy[0], params.toy_xy[1], h + kind.half_height()),
+            Translation3::new(params.toy_xy[0], params.toy_xy[1], h + half_height),
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), params.toy_yaw),
         );
         let sg = if active == Side::Left { 1.0 } else { -1.0 };
@@ -478,7 +452,7 @@ impl Script {
         let tray_target = Vector3::new(
             layout.tray_center[0],
             layout.tray_center[1] + 0.01 * sg,
-            h + layout.tray_rim + kind.half_height() + 0.03,
+            h + layout.tray_rim + half_height + 0.03,
         );
         let mut t = t_task;
         let step = |dt: f64| dt / s;
@@ -665,7 +639,7 @@ impl Script {
             layout.tray_center[1] - hy + margin,
             layout.tray_center[1] + hy - margin,
         );
-        let rest_z = h + 0.008 + kind.half_height();
+        let rest_z = h + layout.tray_floor + half_height;
         let (_, _, yaw) = at_release.rotation.euler_angles();
         let rest = Isometry3::from_parts(
             Translation3::new(cx, cy, rest_z),
@@ -849,20 +823,14 @@ impl Script {
             [pitch + swing, 0.06 + 0.5 * w * stride.cos().max(0.0)],
         ];
         let (toy, holding) = self.toy_pose(t);
-        let toys = std::array::from_fn(|i| {
-            if i == self.toy.kind.index() {
-                toy
-            } else {
-                parked(i)
-            }
-        });
         WearerState {
             t,
             world_from_torso,
             arms,
             torso_from_head: self.head_at(t),
             legs,
-            toys,
+            toy_index: self.toy.kind,
+            toy,
             phase: self.phase(t),
             holding,
         }

@@ -382,7 +382,7 @@ impl<'a, 'w> WearerSource<'a, 'w> {
         let frame = self.script.human_frame(&state, stamp);
         let (f, _) = self.vexo.read(&frame, true);
         if let Some(tw) = self.truth.as_mut() {
-            tw.push(stamp, &state, self.script.params.toy.index())?;
+            tw.push(stamp, &state, self.script.params.toy_index)?;
         }
         self.timings.exo_frames += 1;
         self.timings.exo_s += tick.elapsed().as_secs_f64();

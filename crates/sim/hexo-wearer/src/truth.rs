@@ -137,7 +137,8 @@ impl TruthWriter {
             let _ = write!(l, ",{},{}", h.thumb_opposition, h.spread);
         }
         let hq = state.torso_from_head;
-        let toy = state.toys[toy_index].translation.vector;
+        debug_assert_eq!(toy_index, state.toy_index);
+        let toy = state.toy.translation.vector;
         let _ = write!(
             l,
             ",{},{},{},{},{},{},{}",

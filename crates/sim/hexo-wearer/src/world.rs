@@ -1,7 +1,8 @@
-//! The PlaceToy world: `hexo-sensors`' furnished room (its coffee table taken out, so there is
-//! room to walk), a table, a tray at its centre, three toys (one is used per episode, the others
-//! wait out of sight), and the wearer's body, compiled once into one MuJoCo model that the
-//! cameras render and the Mid-360 ray casts (`hexo_sim::MujocoCaster`).
+//! The PlaceToy world: the task scene shared with the robot (`hexo-tasks`' `living_room`:
+//! `hexo-sensors`' furnished room with its coffee table taken out, so there is room to walk, a
+//! table, a tray at its centre), the task's toys (one is used per episode, the others wait out
+//! of sight), and the wearer's body, compiled once into one MuJoCo model that the cameras render
+//! and the Mid-360 ray casts (`hexo_sim::MujocoCaster`).
 //!
 //! Every scene piece is also a `hexo_sensors::scene::Primitive` of the same name, so LiDAR
 //! returns carry the surface's reflectivity; returns from the wearer's own body (visible to
@@ -10,62 +11,27 @@
 use std::fmt::Write as _;
 
 use hexo_exo::ExoModel;
+use hexo_tasks::desc::ObjectSet;
+use hexo_tasks::scene::{
+    Collide, FLOOR_ASSETS, ObjectMode, geom_xml, object_body_xml, static_primitives,
+};
+use hexo_tasks::{Library, ObjectDesc, SceneDesc};
 use hexo_robot::Side;
 use hexo_sensors::scene::{Primitive, Scene, Shape};
 use hexo_sim::{ObjKind, SimData, SimModel};
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, UnitQuaternion};
 
 use crate::body::{ArmGeometry, BodyDims, body_assets, body_mjcf, names};
 use crate::config::WearerConfig;
 use crate::error::WearerError;
 use crate::script::WearerState;
 
-/// The kinds of toy on the table.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ToyKind {
-    /// A 5 cm red cube.
-    Cube,
-    /// A blue cylinder (radius 2.5 cm, 7 cm tall).
-    Cylinder,
-    /// A yellow rubber duck (two spheres).
-    Duck,
-}
-
-impl ToyKind {
-    /// All toys, in model order.
-    pub const ALL: [ToyKind; 3] = [ToyKind::Cube, ToyKind::Cylinder, ToyKind::Duck];
-
-    /// Name of its MuJoCo body / geom prefix.
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            ToyKind::Cube => "toy_cube",
-            ToyKind::Cylinder => "toy_cylinder",
-            ToyKind::Duck => "toy_duck",
-        }
-    }
-
-    /// Height of the toy's centre above the surface it stands on, m.
-    #[must_use]
-    pub fn half_height(self) -> f64 {
-        match self {
-            ToyKind::Cube => 0.025,
-            ToyKind::Cylinder => 0.035,
-            ToyKind::Duck => 0.03,
-        }
-    }
-
-    /// Index in [`ToyKind::ALL`].
-    #[must_use]
-    pub fn index(self) -> usize {
-        self as usize
-    }
-}
-
-/// Where things stand (world frame: the room's, z up).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+/// Where things stand (world frame: the room's, z up): the shared task scene's numbers
+/// (`hexo_tasks::SceneDesc`) in the form the wearer's script uses.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Layout {
+    /// The scene's name.
+    pub scene: String,
     /// Nominal pelvis position at the table, (x, y), m; the wearer faces +x.
     pub stand: [f64; 2],
     /// Table centre (x, y), m.
@@ -80,25 +46,37 @@ pub struct Layout {
     pub tray_half: [f64; 2],
     /// Tray rim height above the table, m.
     pub tray_rim: f64,
-}
-
-impl Default for Layout {
-    fn default() -> Self {
-        let stand = [0.9, 0.2];
-        let front = stand[0] + 0.14;
-        Self {
-            stand,
-            table_center: [front + 0.3, stand[1]],
-            table_size: [0.6, 1.1],
-            table_height: 0.80,
-            tray_center: [front + 0.125, stand[1]],
-            tray_half: [0.075, 0.095],
-            tray_rim: 0.035,
-        }
-    }
+    /// Tray floor thickness, m.
+    pub tray_floor: f64,
 }
 
 impl Layout {
+    /// The layout of a task scene.
+    #[must_use]
+    pub fn of(scene: &SceneDesc) -> Self {
+        Self {
+            scene: scene.name.clone(),
+            stand: scene.stand.xy,
+            table_center: scene.table.center,
+            table_size: scene.table.size,
+            table_height: scene.table.height,
+            tray_center: scene.tray.center,
+            tray_half: scene.tray.half,
+            tray_rim: scene.tray.rim,
+            tray_floor: scene.tray.floor,
+        }
+    }
+
+    /// The layout of the built-in PlaceToy scene.
+    ///
+    /// # Errors
+    /// [`WearerError::Task`] if the built-in descriptions are broken.
+    pub fn place_toy() -> Result<Self, WearerError> {
+        let lib = Library::builtin()?;
+        let task = lib.task(crate::script::TaskKind::PlaceToy.name())?;
+        Ok(Self::of(lib.scene(&task.scene)?))
+    }
+
     /// x of the table's front edge (the side the wearer stands at), m.
     #[must_use]
     pub fn front_edge(&self) -> f64 {
@@ -119,8 +97,8 @@ pub struct Indices {
     pub legs: [[usize; 2]; 2],
     /// Per hand: finger joints (4 fingers × 2) then thumb (2).
     pub fingers: [[usize; 10]; 2],
-    /// Mocap index of each toy, [`ToyKind::ALL`] order.
-    pub toys: [usize; 3],
+    /// Mocap index of each toy, in the task's object order.
+    pub toys: Vec<usize>,
     /// Camera ids: head, left wrist, right wrist (`hexo_record::Camera::ALL` order).
     pub cameras: [usize; 3],
     /// Body id of the torso.
@@ -149,6 +127,11 @@ pub struct World {
     pub scene: Scene,
     /// Where things stand.
     pub layout: Layout,
+    /// The task scene (shared with the robot, `hexo-tasks`).
+    pub scene_desc: SceneDesc,
+    /// The toys (the task's training objects; one is used per episode, the others wait out of
+    /// sight).
+    pub toys: Vec<ObjectDesc>,
     /// Body dimensions.
     pub dims: BodyDims,
     /// The exoskeleton model the wearer wears.
@@ -161,178 +144,30 @@ pub struct World {
     pub mjcf: String,
 }
 
-fn prim(name: &str, pos: [f64; 3], yaw: f64, shape: Shape, refl: f32) -> Primitive {
-    Primitive {
-        name: name.to_owned(),
-        pose: Isometry3::from_parts(
-            Translation3::new(pos[0], pos[1], pos[2]),
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
-        ),
-        shape,
-        reflectivity: refl,
-    }
-}
-
-fn rgba_for(name: &str, refl: f32) -> String {
-    let pick = |c: [f32; 3]| format!("{} {} {} 1", c[0], c[1], c[2]);
-    let c = if name.starts_with("wall") {
-        [0.82, 0.8, 0.74]
-    } else if name == "ceiling" {
-        [0.92, 0.92, 0.92]
-    } else if name.starts_with("task_table") {
-        [0.62, 0.45, 0.3]
-    } else if name.starts_with("tray") {
-        [0.2, 0.55, 0.35]
-    } else if name.starts_with("sofa") {
-        [0.45, 0.25, 0.22]
-    } else if name.starts_with("book") || name.starts_with("shelf") {
-        [0.55, 0.4, 0.25]
-    } else if name.starts_with("plant") {
-        [0.2, 0.45, 0.2]
-    } else if name.starts_with("tv") {
-        [0.08, 0.08, 0.1]
-    } else {
-        let g = (refl / 255.0).clamp(0.15, 0.9);
-        [g, g * 0.95, g * 0.9]
-    };
-    pick(c)
-}
-
-fn geom_xml(p: &Primitive) -> String {
-    let t = p.pose.translation.vector;
-    let q = p.pose.rotation;
-    let (ty, size) = match p.shape {
-        Shape::Box { half } => ("box", format!("{} {} {}", half[0], half[1], half[2])),
-        Shape::Cylinder {
-            radius,
-            half_height,
-        } => ("cylinder", format!("{radius} {half_height}")),
-        Shape::Plane => ("plane", "0 0 1".to_owned()),
-    };
-    let look = if ty == "plane" {
-        r#"material="w_floor""#.to_owned()
-    } else {
-        format!(r#"rgba="{}""#, rgba_for(&p.name, p.reflectivity))
-    };
-    format!(
-        r#"  <geom name="{}" type="{ty}" size="{size}" pos="{} {} {}" quat="{} {} {} {}" {look}/>"#,
-        p.name, t.x, t.y, t.z, q.w, q.i, q.j, q.k
-    )
-}
-
-/// The scene's primitives: the room without its coffee table, the task table and the tray
-/// (static), and one primitive per toy (their pose here is only nominal: toys are mocap bodies).
+/// The scene's primitives: the task scene (room without its coffee table, the table, the tray;
+/// static) and one primitive per toy (their pose here is only nominal: toys are mocap bodies).
 #[must_use]
-pub fn scene_primitives(layout: &Layout) -> Scene {
-    let mut scene = Scene::room();
+pub fn scene_primitives(desc: &SceneDesc, toys: &[ObjectDesc]) -> Scene {
+    let mut scene = static_primitives(desc);
     scene.name = "place_toy".into();
-    scene.primitives.retain(|p| p.name != "coffee_table");
-    let [cx, cy] = layout.table_center;
-    let [dx, dy] = layout.table_size;
-    let h = layout.table_height;
-    let p = &mut scene.primitives;
-    p.push(prim(
-        "task_table_top",
-        [cx, cy, h - 0.02],
-        0.0,
-        Shape::Box {
-            half: [dx / 2.0, dy / 2.0, 0.02],
-        },
-        90.0,
-    ));
-    for (k, (sx, sy)) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
-        .into_iter()
-        .enumerate()
-    {
-        p.push(prim(
-            &format!("task_table_leg{k}"),
-            [
-                cx + sx * (dx / 2.0 - 0.05),
-                cy + sy * (dy / 2.0 - 0.05),
-                (h - 0.04) / 2.0,
-            ],
-            0.0,
-            Shape::Cylinder {
-                radius: 0.025,
-                half_height: (h - 0.04) / 2.0,
-            },
-            120.0,
-        ));
-    }
-    let [tx, ty] = layout.tray_center;
-    let [hx, hy] = layout.tray_half;
-    let r = layout.tray_rim;
-    let w = 0.006;
-    p.push(prim(
-        "tray_bottom",
-        [tx, ty, h + 0.004],
-        0.0,
-        Shape::Box {
-            half: [hx, hy, 0.004],
-        },
-        140.0,
-    ));
-    for (name, pos, half) in [
-        (
-            "tray_rim_front",
-            [tx - hx + w, ty, h + r / 2.0],
-            [w, hy, r / 2.0],
-        ),
-        (
-            "tray_rim_back",
-            [tx + hx - w, ty, h + r / 2.0],
-            [w, hy, r / 2.0],
-        ),
-        (
-            "tray_rim_left",
-            [tx, ty + hy - w, h + r / 2.0],
-            [hx, w, r / 2.0],
-        ),
-        (
-            "tray_rim_right",
-            [tx, ty - hy + w, h + r / 2.0],
-            [hx, w, r / 2.0],
-        ),
-    ] {
-        p.push(prim(name, pos, 0.0, Shape::Box { half }, 140.0));
-    }
-    for toy in ToyKind::ALL {
-        p.push(prim(
-            toy.name(),
-            [0.0, 0.0, -5.0],
-            0.0,
-            Shape::Box {
+    for toy in toys {
+        scene.primitives.push(Primitive {
+            name: toy.name.clone(),
+            pose: Isometry3::translation(0.0, 0.0, -5.0),
+            shape: Shape::Box {
                 half: [0.025, 0.025, 0.025],
             },
-            200.0,
-        ));
+            reflectivity: toy.reflectivity,
+        });
     }
     scene
-}
-
-fn toys_mjcf() -> String {
-    // Mocap bodies; geoms named as the primitives (the duck's head is a second geom).
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"  <body name="toy_cube" mocap="true" pos="0 0 -5">
-    <geom name="toy_cube" type="box" size="0.025 0.025 0.025" rgba="0.85 0.12 0.1 1"/>
-  </body>
-  <body name="toy_cylinder" mocap="true" pos="0 0 -5">
-    <geom name="toy_cylinder" type="cylinder" size="0.025 0.035" rgba="0.1 0.3 0.85 1"/>
-  </body>
-  <body name="toy_duck" mocap="true" pos="0 0 -5">
-    <geom name="toy_duck" type="ellipsoid" size="0.035 0.026 0.022" pos="0 0 -0.008" rgba="0.95 0.82 0.1 1"/>
-    <geom name="toy_duck_head" type="sphere" size="0.016" pos="0.022 0 0.02" rgba="0.95 0.82 0.1 1"/>
-    <geom name="toy_duck_beak" type="box" size="0.008 0.006 0.003" pos="0.04 0 0.018" rgba="0.95 0.45 0.05 1"/>
-  </body>"#
-    );
-    s
 }
 
 /// The whole scene's MJCF.
 #[must_use]
 pub fn world_mjcf(
+    desc: &SceneDesc,
+    toys: &[ObjectDesc],
     scene: &Scene,
     dims: &BodyDims,
     arms: &ArmGeometry,
@@ -355,22 +190,23 @@ pub fn world_mjcf(
   <geom contype="0" conaffinity="0"/>
 </default>
 <asset>
-<texture name="w_floor" type="2d" builtin="checker" rgb1="0.56 0.5 0.44" rgb2="0.46 0.41 0.36" width="256" height="256"/>
-<material name="w_floor" texture="w_floor" texrepeat="10 10" reflectance="0"/>
-{assets}</asset>
+{floor}{assets}</asset>
 <worldbody>
   <light name="ceiling_lamp" pos="1.0 0.2 2.5" dir="0 0 -1" directional="false" diffuse="0.6 0.6 0.58" specular="0 0 0" castshadow="false" attenuation="1 0 0"/>
   <light name="window" pos="-2 -2 2.4" dir="0.5 0.5 -0.7" directional="true" diffuse="0.25 0.25 0.27" specular="0 0 0" castshadow="false"/>"#,
+        floor = FLOOR_ASSETS,
         assets = body_assets(),
     );
     for p in &scene.primitives {
-        if p.name.starts_with("toy_") {
+        if toys.iter().any(|t| t.name == p.name) {
             continue;
         }
-        s.push_str(&geom_xml(p));
+        s.push_str(&geom_xml(desc, p, Collide::Nothing));
         s.push('\n');
     }
-    s.push_str(&toys_mjcf());
+    for toy in toys {
+        s.push_str(&object_body_xml(toy, ObjectMode::Mocap));
+    }
     s.push_str(&body_mjcf(dims, arms, cfg.cameras.head_tilt_deg));
     s.push_str("</worldbody>\n</mujoco>\n");
     s
@@ -391,17 +227,27 @@ impl World {
     /// As [`World::new`].
     pub fn with_exo(cfg: &WearerConfig, exo: ExoModel) -> Result<Self, WearerError> {
         cfg.validate()?;
-        let layout = Layout::default();
+        let lib = Library::builtin()?;
+        let task = lib.task(crate::script::TaskKind::PlaceToy.name())?;
+        let scene_desc = lib.scene(&task.scene)?.clone();
+        let toys: Vec<ObjectDesc> = lib
+            .object_set(task, ObjectSet::Train)?
+            .into_iter()
+            .cloned()
+            .collect();
+        let layout = Layout::of(&scene_desc);
         let dims = cfg.body.clone();
         let arms = ArmGeometry::from_exo(&exo)?;
-        let scene = scene_primitives(&layout);
-        let mjcf = world_mjcf(&scene, &dims, &arms, cfg);
+        let scene = scene_primitives(&scene_desc, &toys);
+        let mjcf = world_mjcf(&scene_desc, &toys, &scene, &dims, &arms, cfg);
         let model = SimModel::from_xml_string(&mjcf)?;
-        let idx = indices(&model)?;
+        let idx = indices(&model, &toys)?;
         Ok(Self {
             model,
             scene,
             layout,
+            scene_desc,
+            toys,
             dims,
             exo,
             arms,
@@ -411,7 +257,7 @@ impl World {
     }
 }
 
-fn indices(model: &SimModel) -> Result<Indices, WearerError> {
+fn indices(model: &SimModel, toys: &[ObjectDesc]) -> Result<Indices, WearerError> {
     let qadr = model.mj.jnt_qposadr();
     let joint = |name: &str| -> Result<usize, WearerError> {
         let id = model.id(ObjKind::mjOBJ_JOINT, name)?;
@@ -458,11 +304,10 @@ fn indices(model: &SimModel) -> Result<Indices, WearerError> {
             ],
         ],
         fingers: [fingers(Side::Left)?, fingers(Side::Right)?],
-        toys: [
-            mocap(ToyKind::Cube.name())?,
-            mocap(ToyKind::Cylinder.name())?,
-            mocap(ToyKind::Duck.name())?,
-        ],
+        toys: toys
+            .iter()
+            .map(|t| mocap(&t.name))
+            .collect::<Result<Vec<_>, _>>()?,
         cameras: [
             cam(names::HEAD_CAMERA)?,
             cam(&names::side(Side::Left, "wrist_camera"))?,
@@ -470,6 +315,13 @@ fn indices(model: &SimModel) -> Result<Indices, WearerError> {
         ],
         torso_body: model.id(ObjKind::mjOBJ_BODY, names::TORSO)?,
     })
+}
+
+/// Where toy `i` waits when it is not the episode's (out of sight, under the floor).
+#[must_use]
+pub fn parked(i: usize) -> Isometry3<f64> {
+    #[allow(clippy::cast_precision_loss)]
+    Isometry3::translation(0.3 * i as f64, 0.0, -5.0)
 }
 
 fn put_quat(q: &mut [f64], at: usize, r: &UnitQuaternion<f64>) {
@@ -512,19 +364,16 @@ pub fn pose_data(world: &World, data: &mut SimData<'_>, state: &WearerState) {
             q[idx.legs[k][1]] = state.legs[k][1];
         }
     }
-    {
-        let mp = data.mj.mocap_pos_mut();
-        for (i, toy) in state.toys.iter().enumerate() {
-            let t = toy.translation.vector;
-            mp[idx.toys[i]] = [t.x, t.y, t.z];
-        }
-    }
-    {
-        let mq = data.mj.mocap_quat_mut();
-        for (i, toy) in state.toys.iter().enumerate() {
-            let r = toy.rotation;
-            mq[idx.toys[i]] = [r.w, r.i, r.j, r.k];
-        }
+    for (i, &m) in idx.toys.iter().enumerate() {
+        let toy = if i == state.toy_index {
+            state.toy
+        } else {
+            parked(i)
+        };
+        let t = toy.translation.vector;
+        let r = toy.rotation;
+        data.mj.mocap_pos_mut()[m] = [t.x, t.y, t.z];
+        data.mj.mocap_quat_mut()[m] = [r.w, r.i, r.j, r.k];
     }
     data.mj.kinematics();
     data.mj.camlight();

@@ -13,7 +13,7 @@ use nalgebra::Vector3;
 fn setup() -> (WearerConfig, Layout, ArmGeometry) {
     let cfg = WearerConfig::default();
     let arms = ArmGeometry::from_exo(&ExoModel::default_model().expect("model")).expect("arms");
-    (cfg, Layout::default(), arms)
+    (cfg, Layout::place_toy().expect("layout"), arms)
 }
 
 #[test]
@@ -22,25 +22,25 @@ fn every_drawn_episode_is_performable_and_ends_with_the_toy_in_the_tray() {
     let mut sides = [0; 2];
     for task in [TaskKind::PlaceToy, TaskKind::WalkPlaceToy] {
         for i in 0..150 {
-            let p = EpisodeParams::draw(&cfg, &layout, task, 11, i);
+            let p = EpisodeParams::draw(&cfg, &layout, task, 11, i).expect("draw");
             sides[usize::from(p.side == hexo_wearer::script::ArmSide::Right)] += 1;
             let s = Script::new(p.clone(), &cfg, &layout, &arms)
                 .unwrap_or_else(|e| panic!("{task:?} episode {i}: {e}"));
             let end = s.state(s.duration);
-            let toy = end.toys[p.toy.index()].translation.vector;
+            let toy = end.toy.translation.vector;
             let [tx, ty] = layout.tray_center;
             let [hx, hy] = layout.tray_half;
             assert!(
                 (toy.x - tx).abs() < hx && (toy.y - ty).abs() < hy,
                 "{task:?} {i}: toy at {toy} not in the tray"
             );
-            assert!((toy.z - (layout.table_height + 0.008 + p.toy.half_height())).abs() < 1e-9);
+            assert!((toy.z - (layout.table_height + 0.008 + p.toy_half_height)).abs() < 1e-9);
             // The grasp point is on the toy when the hand closes.
             let (t_attach, t_release) = s.grasp_times();
             let side = p.side.side();
             let hand = s.world_from_hand(side, t_attach);
             let g = hand * cfg.body.grasp_point(side);
-            let toy0 = s.state(t_attach - 0.05).toys[p.toy.index()]
+            let toy0 = s.state(t_attach - 0.05).toy
                 .translation
                 .vector;
             assert!(
@@ -62,7 +62,7 @@ fn every_drawn_episode_is_performable_and_ends_with_the_toy_in_the_tray() {
 fn recordings_start_in_the_exoskeleton_home_pose() {
     let (cfg, layout, arms) = setup();
     let s = Script::new(
-        EpisodeParams::draw(&cfg, &layout, TaskKind::PlaceToy, 0, 0),
+        EpisodeParams::draw(&cfg, &layout, TaskKind::PlaceToy, 0, 0).expect("draw"),
         &cfg,
         &layout,
         &arms,
@@ -86,7 +86,7 @@ fn motion_is_smooth_at_the_exoskeleton_rate() {
     let (cfg, layout, arms) = setup();
     for task in [TaskKind::PlaceToy, TaskKind::WalkPlaceToy] {
         let s = Script::new(
-            EpisodeParams::draw(&cfg, &layout, task, 4, 2),
+            EpisodeParams::draw(&cfg, &layout, task, 4, 2).expect("draw"),
             &cfg,
             &layout,
             &arms,
@@ -117,7 +117,7 @@ fn motion_is_smooth_at_the_exoskeleton_rate() {
                 st.world_from_torso.translation.vector - prev.world_from_torso.translation.vector;
             assert!(dp.norm() < 0.015, "{task:?} torso jumped {dp} at {t}");
             let toy =
-                |x: &hexo_wearer::WearerState| x.toys[s.params.toy.index()].translation.vector;
+                |x: &hexo_wearer::WearerState| x.toy.translation.vector;
             assert!(
                 (toy(&st) - toy(&prev)).norm() < 0.03,
                 "{task:?} toy jumped at {t}"
@@ -132,7 +132,7 @@ fn motion_is_smooth_at_the_exoskeleton_rate() {
 fn the_walk_ends_at_the_table() {
     let (cfg, layout, arms) = setup();
     for i in 0..10 {
-        let p = EpisodeParams::draw(&cfg, &layout, TaskKind::WalkPlaceToy, 9, i);
+        let p = EpisodeParams::draw(&cfg, &layout, TaskKind::WalkPlaceToy, 9, i).expect("draw");
         let w = p.walk.expect("walk");
         let s = Script::new(p.clone(), &cfg, &layout, &arms).expect("script");
         let (a, b) = s.walk_span().expect("span");

@@ -71,7 +71,7 @@ fn record_with(
     live: Option<&hexo_wearer::batch::LiveTap>,
 ) -> EpisodeSummary {
     let mut rig = Rig::new(world, cfg).expect("rig");
-    let params = EpisodeParams::draw(cfg, &world.layout, task, seed, index);
+    let params = EpisodeParams::draw(cfg, &world.layout, task, seed, index).expect("draw");
     let path: PathBuf = dir.join(format!("{}_{index:03}.mcap", task.name()));
     record_episode(&mut rig, params, &path, live, &mut |_, _| {}).expect("record")
 }
