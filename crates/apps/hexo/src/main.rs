@@ -11,6 +11,7 @@ mod cmd_record;
 mod cmd_retarget;
 mod cmd_sim_exo;
 mod cmd_sim_lidar;
+mod cmd_task;
 
 use clap::{Parser, Subcommand};
 
@@ -45,6 +46,8 @@ enum Command {
     Lio(cmd_lio::LioArgs),
     /// Simulation (LiDAR sequences, exoskeleton wearer recordings).
     Sim(cmd_sim_lidar::SimArgs),
+    /// The paper's tasks on the simulated G1: evaluate a policy over seeds, list tasks.
+    Task(cmd_task::Args),
     /// Write a recording (MCAP) from a source, or inspect one.
     Record(cmd_record::Args),
     /// Convert recordings to a dataset (LeRobot v3.0 / v2.1, DexVLA HDF5).
@@ -72,6 +75,7 @@ fn main() -> anyhow::Result<()> {
         Command::Controller(args) => cmd_controller::run(args),
         Command::Lio(a) => cmd_lio::run(a),
         Command::Sim(a) => cmd_sim_lidar::run(a),
+        Command::Task(a) => cmd_task::run(a),
         Command::Record(args) => cmd_record::run(args),
         Command::Convert(args) => cmd_dataset::run_convert(args),
         Command::Dataset(args) => cmd_dataset::run_dataset(args),

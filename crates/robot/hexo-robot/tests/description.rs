@@ -139,3 +139,39 @@ fn leg_torque_scene_has_motors_on_the_legs_and_policy_gain_servos_elsewhere() {
         }
     }
 }
+
+#[test]
+fn grasping_contact_model_and_extra_bodies_reach_the_scene() {
+    let Some(desc) = load() else { return };
+    let plain = hexo_robot::scene::generate(&desc, &SceneConfig::default()).unwrap().xml;
+    let cfg = SceneConfig {
+        render_meshes: hexo_robot::RenderMeshes::None,
+        contact: hexo_robot::ContactModel::grasping(),
+        extra_worldbody: vec![hexo_robot::xml::Element::parse(
+            r#"<body name="box" pos="1 0 0.5"><freejoint/><geom type="box" size="0.02 0.02 0.02"/></body>"#,
+        )
+        .unwrap()],
+        extra_key_qpos: vec![1.0, 0.0, 0.5, 1.0, 0.0, 0.0, 0.0],
+        ..SceneConfig::default()
+    };
+    let xml = hexo_robot::scene::generate(&desc, &cfg).unwrap().xml;
+    let doc = |x: &str| hexo_robot::xml::Element::parse(x.split_once("-->").unwrap().1).unwrap();
+    let (plain, doc) = (doc(&plain), doc(&xml));
+    let opt = |d: &hexo_robot::xml::Element| {
+        let o = d.find_child("option").unwrap();
+        (o.get("cone").unwrap().to_owned(), o.get("impratio").unwrap().to_owned())
+    };
+    assert_eq!(opt(&plain), ("pyramidal".into(), "1".into()));
+    assert_eq!(opt(&doc), ("elliptic".into(), "30".into()));
+    let mut friction = Vec::new();
+    doc.visit(&mut |e| {
+        if e.name == "default" && e.get("class") == Some("inspire_collision") {
+            friction.push(e.find_child("geom").unwrap().get("friction").unwrap().to_owned());
+        }
+    });
+    assert_eq!(friction, vec!["1.5 0.05 0.002".to_owned()]);
+    let key = doc.find_named("key", "stand").unwrap();
+    let q = hexo_robot::xml::parse_vec(key.get("qpos").unwrap()).unwrap();
+    assert_eq!(q.len(), 7 + 7 + 29 + 24, "the box's free joint comes first");
+    assert_eq!(&q[..3], &[1.0, 0.0, 0.5]);
+}

@@ -22,7 +22,9 @@
 //! **Does**: the body and world MJCF ([`body`], [`world`]), the human arm IK ([`armik`]), the
 //! scripted tasks ([`script`]), the source ([`source`]), batches of episodes ([`batch`]).
 //! **Does not**: physics (the body is posed kinematically; toys follow the hand), retargeting or
-//! odometry (those run at conversion, `hexo-dataset`'s stages), or the robot side.
+//! odometry (those run at conversion, `hexo-dataset`'s stages), or the robot side. The task
+//! itself (room, table, tray, toys, instruction, randomisation) is `hexo-tasks`' description,
+//! shared with the robot.
 //!
 //! Layering note: this sim-layer crate depends on `hexo-record` (io) for the `Source` trait and
 //! message types; `hexo-record` depends only on `hexo-core` and `hexo-robot`, so there is no
