@@ -23,6 +23,10 @@ pub struct StandDesc {
     pub xy: [f64; 2],
     /// Heading (yaw of the pelvis' +x), degrees.
     pub heading_deg: f64,
+    /// The robot stands this much farther back from the table than the operator, m (the G1's
+    /// arms are shorter than a person's; default 0).
+    #[serde(default)]
+    pub robot_back: f64,
 }
 
 /// The table.

@@ -148,15 +148,38 @@ pub struct PlaceExpert {
     seg: Segment,
     kin: KinData,
     q: Vec<f64>,
-    arm: [JointId; 7],
+    /// IK joints: the arm's 7, then waist yaw and waist pitch.
+    arm: [JointId; 9],
     hand_body: hexo_kin::BodyId,
-    arm_q: [f64; 7],
+    /// Their targets.
+    arm_q: [f64; 9],
+    /// Joint-space segment (reach, rest), when the phase moves in joint space.
+    joint_seg: Option<([f64; 9], [f64; 9])>,
     /// What it achieved.
     pub log: ExpertLog,
     hand_from_object: Option<Isometry3<f64>>,
     last_pose: Isometry3<f64>,
-    retract_from: [f64; 7],
 }
+
+/// SDK indices of the IK joints of one side: the arm's 7, waist yaw, waist pitch.
+fn ik_indices(side: Side) -> [usize; 9] {
+    let a = arm_indices(side);
+    [a[0], a[1], a[2], a[3], a[4], a[5], a[6], 12, 14]
+}
+
+fn rest9(side: Side) -> [f64; 9] {
+    let r = rest_arm(side);
+    [r[0], r[1], r[2], r[3], r[4], r[5], r[6], 0.0, 0.0]
+}
+
+/// Arm seeds of the global IK solve (left arm; the right mirrors rolls and yaws): a few
+/// reaching postures in front of the body.
+const SEEDS: [[f64; 7]; 4] = [
+    [-0.6, 0.3, 0.0, 0.4, 0.0, 0.0, 0.0],
+    [-0.3, 0.6, -0.3, 0.0, 0.0, 0.5, -0.5],
+    [-0.8, 0.2, -0.3, 0.2, -0.5, 0.5, 0.0],
+    [0.0, 0.9, 0.0, -0.5, 0.0, 0.7, -0.5],
+];
 
 /// Angle `a` brought into `[-s/2, s/2)` modulo `s` (0 → 0: any yaw).
 fn wrap_mod(a: f64, s: f64) -> f64 {
@@ -174,7 +197,8 @@ impl PlaceExpert {
     pub fn new(trial: &RobotTrial<'_>, rng: ChaCha8Rng, cfg: ExpertConfig) -> Result<Self, TaskError> {
         let side = trial.sample.side;
         let kin = &trial.model.kin;
-        let arm = kin.arm_joints(side);
+        let a = kin.arm_joints(side);
+        let arm = [a[0], a[1], a[2], a[3], a[4], a[5], a[6], kin.body_joints[12], kin.body_joints[14]];
         let hand_body = kin.model.body_id(match side {
             Side::Left => "L_hand_base_link",
             Side::Right => "R_hand_base_link",
@@ -202,11 +226,11 @@ impl PlaceExpert {
             q: kin.model.qpos0().to_vec(),
             arm,
             hand_body,
-            arm_q: rest_arm(side),
+            arm_q: rest9(side),
+            joint_seg: None,
             log: ExpertLog::default(),
             hand_from_object: None,
             last_pose: now,
-            retract_from: rest_arm(side),
         })
     }
 
@@ -263,6 +287,7 @@ impl PlaceExpert {
         let c_from = self.seg.c_to;
         let pause = self.pause();
         self.phase = phase;
+        self.joint_seg = None;
         self.seg = Segment {
             t0: t,
             dur: nominal / self.speed,
@@ -296,14 +321,19 @@ impl PlaceExpert {
             ExpertPhase::Settle | ExpertPhase::Recover => {
                 if self.log.attempts >= c.max_attempts || !Self::on_table(trial, p) {
                     self.log.gave_up = true;
-                    self.retract_from = self.arm_q;
                     self.start(t, ExpertPhase::Done, 1.0, self.last_pose, -1.0);
+                    self.joint_seg = Some((self.arm_q, rest9(self.side)));
                     return;
                 }
                 self.log.attempts += 1;
                 let g = self.grasp_pose(trial, &p.world_from_object);
                 let to = Self::up(&g, c.approach);
                 self.start(t, ExpertPhase::Reach, 1.2, to, 0.0);
+                // Reach in joint space to a global IK solution of the pre-grasp pose (tracking a
+                // Cartesian path from the hanging arm gets caught at joint limits).
+                if let Some(q) = self.global_ik(trial, &p, &to) {
+                    self.joint_seg = Some((self.arm_q, q));
+                }
             }
             ExpertPhase::Reach => {
                 let to = Self::up(&self.seg.to, -c.approach);
@@ -357,8 +387,8 @@ impl PlaceExpert {
                 self.start(t, ExpertPhase::Retract, 0.7, to, -1.0);
             }
             ExpertPhase::Retract => {
-                self.retract_from = self.arm_q;
                 self.start(t, ExpertPhase::Done, 1.0, self.last_pose, -1.0);
+                self.joint_seg = Some((self.arm_q, rest9(self.side)));
             }
             ExpertPhase::Done => {}
         }
@@ -393,17 +423,16 @@ impl PlaceExpert {
         }
         let mut cmd = UpperCommand::rest();
         let (pose, closure) = self.seg.at(p.t);
-        if self.phase == ExpertPhase::Done {
+        if let Some((a, b)) = self.joint_seg {
             let u = min_jerk((p.t - self.seg.t0) / self.seg.dur.max(1e-6));
-            let rest = rest_arm(self.side);
-            for i in 0..7 {
-                self.arm_q[i] = self.retract_from[i] + u * (rest[i] - self.retract_from[i]);
+            for i in 0..9 {
+                self.arm_q[i] = a[i] + u * (b[i] - a[i]);
             }
         } else if self.phase != ExpertPhase::Settle {
             self.solve(trial, &p, &pose)?;
         }
         self.last_pose = pose;
-        for (i, q) in arm_indices(self.side).into_iter().zip(self.arm_q) {
+        for (i, q) in ik_indices(self.side).into_iter().zip(self.arm_q) {
             cmd.body[i] = q;
         }
         let c = if self.phase == ExpertPhase::Done { -1.0 } else { closure };
@@ -415,7 +444,7 @@ impl PlaceExpert {
         let kin = &trial.model.kin;
         let body = trial.data.body_q()?;
         let mut body_q: [f64; NUM_BODY_JOINTS] = body;
-        for (i, q) in arm_indices(self.side).into_iter().zip(self.arm_q) {
+        for (i, q) in ik_indices(self.side).into_iter().zip(self.arm_q) {
             body_q[i] = q;
         }
         let hand = trial.data.hand_q()?;
@@ -431,10 +460,51 @@ impl PlaceExpert {
         for (slot, id) in self.arm_q.iter_mut().zip(self.arm) {
             *slot = self.q[kin.model.joints()[id.0].qpos_adr];
         }
-        for (slot, i) in self.arm_q.iter_mut().zip(arm_indices(self.side)) {
+        for (slot, i) in self.arm_q.iter_mut().zip(ik_indices(self.side)) {
             let j: &BodyJoint = &hexo_robot::BODY_JOINTS[i];
             *slot = j.clamp(*slot);
         }
         Ok(())
+    }
+
+    /// IK of `pose` from several seeds; the best solution (position error, then the waist's
+    /// excursion), or `None` if the kinematics fail.
+    fn global_ik(&mut self, trial: &RobotTrial<'_>, p: &Privileged, pose: &Isometry3<f64>) -> Option<[f64; 9]> {
+        let kin = &trial.model.kin;
+        let body = trial.data.body_q().ok()?;
+        let hand = trial.data.hand_q().ok()?;
+        let opts = IkOptions {
+            max_iterations: 100,
+            position_tolerance: 1e-4,
+            orientation_tolerance: 2e-3,
+            ..IkOptions::default()
+        };
+        let target = IkTarget::new(self.hand_body, Goal::pose(*pose).with_weights(1.0, 0.3));
+        let mut best: Option<(f64, [f64; 9])> = None;
+        for seed in SEEDS {
+            let mut s = seed;
+            if self.side == Side::Right {
+                for i in [1, 2, 4, 6] {
+                    s[i] = -s[i];
+                }
+            }
+            let mut body_q = body;
+            for (i, q) in ik_indices(self.side).into_iter().zip([s[0], s[1], s[2], s[3], s[4], s[5], s[6], 0.0, 0.0]) {
+                body_q[i] = q;
+            }
+            let mut q = kin.q_from_joints(&p.world_from_pelvis, &body_q, &hand);
+            let Ok(rep) = solve_ik(&kin.model, &mut self.kin, &mut q, &self.arm, &[target], &opts) else {
+                continue;
+            };
+            let mut sol = [0.0; 9];
+            for (slot, id) in sol.iter_mut().zip(self.arm) {
+                *slot = q[kin.model.joints()[id.0].qpos_adr];
+            }
+            let score = rep.position_error + 0.05 * rep.orientation_error + 0.01 * (sol[7].abs() + sol[8].abs());
+            if best.is_none_or(|(b, _)| score < b) {
+                best = Some((score, sol));
+            }
+        }
+        best.map(|(_, q)| q)
     }
 }

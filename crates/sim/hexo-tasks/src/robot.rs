@@ -202,10 +202,10 @@ impl LowerBody for KinematicLowerBody {
 /// Pelvis height of the standing pose, m (hexo-robot's keyframe).
 pub const STAND_HEIGHT: f64 = 0.7837;
 
-/// The upper body's resting pose while the other arm works: arms hanging beside the body,
-/// elbows a little bent, clear of the table (SDK order of one arm, left; the right mirrors the
+/// The upper body's resting pose while the other arm works: arms hanging beside the body
+/// (the G1's elbow is at 90° at 0; 1.3 lets the forearm hang), clear of the table (SDK order of one arm, left; the right mirrors the
 /// rolls and yaws).
-pub const REST_ARM_LEFT: [f64; 7] = [0.15, 0.25, 0.0, 0.55, 0.0, 0.0, 0.0];
+pub const REST_ARM_LEFT: [f64; 7] = [0.2, 0.2, 0.0, 1.3, 0.0, 0.0, 0.0];
 
 /// One arm's rest pose.
 #[must_use]
@@ -483,9 +483,13 @@ impl<'m> RobotTrial<'m> {
                 qpos[idx.body_qpos[j]] = rest.body[j];
             }
         }
+        let back = model.scene.stand.robot_back;
         let (px, py) = match sample.walk {
             Some(w) => (w.start[0], w.start[1]),
-            None => (sample.stand[0], sample.stand[1]),
+            None => (
+                sample.stand[0] - back * sample.stand_yaw.cos(),
+                sample.stand[1] - back * sample.stand_yaw.sin(),
+            ),
         };
         let pelvis = Isometry3::from_parts(
             Translation3::new(px, py, STAND_HEIGHT),

@@ -159,3 +159,29 @@ fn the_walk_ends_at_the_table() {
         let _ = Side::Left;
     }
 }
+
+#[test]
+fn the_wearer_and_the_robot_draw_the_same_episode() {
+    // One task description, one draw: exo episode k of seed s and robot trial k of seed s are
+    // the same episode (toy, side, pose, tempo, stand, walk), with the task's instruction.
+    let (cfg, layout, _) = setup();
+    let lib = hexo_tasks::Library::builtin().expect("library");
+    for task in [TaskKind::PlaceToy, TaskKind::WalkPlaceToy] {
+        let desc = lib.task(task.name()).expect("task");
+        assert_eq!(task.text(), desc.instruction);
+        let scene = lib.scene(&desc.scene).expect("scene");
+        let objs = lib
+            .object_set(desc, hexo_tasks::desc::ObjectSet::Train)
+            .expect("objects");
+        for k in 0..20 {
+            let p = EpisodeParams::draw(&cfg, &layout, task, 5, k).expect("draw");
+            let (s, _) = hexo_tasks::TaskSample::draw(desc, scene, &objs, 5, k);
+            assert_eq!(p.seed, s.seed);
+            assert_eq!(p.toy, s.object);
+            assert_eq!(p.side.side(), s.side);
+            assert_eq!((p.toy_xy, p.toy_yaw, p.speed), (s.object_xy, s.object_yaw, s.speed));
+            assert_eq!((p.stand, p.stand_yaw), (s.stand, s.stand_yaw));
+            assert_eq!(p.walk.map(|w| w.start), s.walk.map(|w| w.start));
+        }
+    }
+}
