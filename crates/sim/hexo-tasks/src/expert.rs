@@ -2,7 +2,7 @@
 //! kinematic model, and the grasp strategy measured in `shared/reference/grasping.md` (C2).
 //!
 //! ```text
-//!  settle ─ reach (above the toy) ─ descend ─ close ─ lift ─┬─ carry (over the tray) ─ lower ─ open ─ retract ─ rest
+//!  settle ─ reach (joint space, above and behind) ─ approach ─ descend ─ close ─ lift ─┬─ carry (over the tray) ─ lower ─ open ─ retract ─ rest
 //!                                                          └─ slipped: open, back up, retry (at most 3 attempts)
 //! ```
 //! The hand's palm is rolled 45° towards the body's midline and its fingers pitched 25° down;
@@ -29,8 +29,10 @@ use crate::robot::{BaseCommand, Privileged, RobotTrial, STAND_HEIGHT, UpperComma
 pub enum ExpertPhase {
     /// Standing still at the start.
     Settle,
-    /// Hand to 10 cm above the grasp pose, fingers pre-shaped.
+    /// Hand (in joint space) to a point above and behind the grasp, fingers pre-shaped.
     Reach,
+    /// Hand forward and down to 12 cm above the grasp pose.
+    Approach,
     /// Straight down onto the toy.
     Descend,
     /// Fingers and thumb closing.
@@ -47,7 +49,7 @@ pub enum ExpertPhase {
     Retract,
     /// Grasp lost: hand opening and going up before a new attempt.
     Recover,
-    /// Arms at rest; waiting for the verdict.
+    /// Hand held clear of the table and tray, open; waiting for the verdict.
     Done,
 }
 
@@ -97,7 +99,7 @@ impl Default for ExpertConfig {
             object_in_hand: [-0.055, -0.155, -0.015],
             palm_roll: 45f64.to_radians(),
             finger_pitch: 25f64.to_radians(),
-            approach: 0.10,
+            approach: 0.12,
             lift: 0.10,
             over_tray: 0.06,
             release_gap: 0.004,
@@ -159,6 +161,7 @@ pub struct PlaceExpert {
     pub log: ExpertLog,
     hand_from_object: Option<Isometry3<f64>>,
     last_pose: Isometry3<f64>,
+    pre_grasp: Isometry3<f64>,
 }
 
 /// SDK indices of the IK joints of one side: the arm's 7, waist yaw, waist pitch.
@@ -231,6 +234,7 @@ impl PlaceExpert {
             log: ExpertLog::default(),
             hand_from_object: None,
             last_pose: now,
+            pre_grasp: now,
         })
     }
 
@@ -322,13 +326,16 @@ impl PlaceExpert {
                 if self.log.attempts >= c.max_attempts || !Self::on_table(trial, p) {
                     self.log.gave_up = true;
                     self.start(t, ExpertPhase::Done, 1.0, self.last_pose, -1.0);
-                    self.joint_seg = Some((self.arm_q, rest9(self.side)));
                     return;
                 }
                 self.log.attempts += 1;
                 let g = self.grasp_pose(trial, &p.world_from_object);
-                let to = Self::up(&g, c.approach);
-                self.start(t, ExpertPhase::Reach, 1.2, to, 0.0);
+                self.pre_grasp = Self::up(&g, c.approach);
+                // The reach ends above and behind the pre-grasp pose, so the fingers come to
+                // the toy from above and never sweep through the table's edge.
+                let mut to = Self::up(&self.pre_grasp, 0.08);
+                to.translation.vector += p.world_from_pelvis.rotation * Vector3::new(-0.10, 0.0, 0.0);
+                self.start(t, ExpertPhase::Reach, 1.6, to, 0.0);
                 // Reach in joint space to a global IK solution of the pre-grasp pose (tracking a
                 // Cartesian path from the hanging arm gets caught at joint limits).
                 if let Some(q) = self.global_ik(trial, &p, &to) {
@@ -336,6 +343,9 @@ impl PlaceExpert {
                 }
             }
             ExpertPhase::Reach => {
+                self.start(t, ExpertPhase::Approach, 0.7, self.pre_grasp, 0.0);
+            }
+            ExpertPhase::Approach => {
                 let to = Self::up(&self.seg.to, -c.approach);
                 self.start(t, ExpertPhase::Descend, 0.8, to, 0.0);
             }
@@ -363,7 +373,7 @@ impl PlaceExpert {
                 let target = Vector3::new(tray.center[0], tray.center[1], tray.floor_z + h + c.release_gap + c.over_tray);
                 let to = Isometry3::from_parts(Translation3::from(self.last_pose.translation.vector + (target - o)), self.last_pose.rotation);
                 let dist = (target - o).norm();
-                self.start(t, ExpertPhase::Carry, (dist / 0.17).max(0.8), to, 1.0);
+                self.start(t, ExpertPhase::Carry, (dist / 0.12).max(1.0), to, 1.0);
             }
             ExpertPhase::Carry => {
                 if !p.touching[k] {
@@ -383,12 +393,16 @@ impl PlaceExpert {
                 self.start(t, ExpertPhase::Open, 0.5, self.last_pose, -1.0);
             }
             ExpertPhase::Open => {
-                let to = Self::up(&self.last_pose, 0.10);
-                self.start(t, ExpertPhase::Retract, 0.7, to, -1.0);
+                // Up and back towards the body, clear of the tray and the table's edge.
+                let back = p.world_from_pelvis.rotation * Vector3::new(-0.12, 0.0, 0.0);
+                let mut to = Self::up(&self.last_pose, 0.10);
+                to.translation.vector += back;
+                self.start(t, ExpertPhase::Retract, 1.0, to, -1.0);
             }
             ExpertPhase::Retract => {
-                self.start(t, ExpertPhase::Done, 1.0, self.last_pose, -1.0);
-                self.joint_seg = Some((self.arm_q, rest9(self.side)));
+                // The hand stays up and back: the joint-space way down to the hanging rest
+                // pose can wedge the hand against the thigh.
+                self.start(t, ExpertPhase::Done, 1.5, self.last_pose, -1.0);
             }
             ExpertPhase::Done => {}
         }

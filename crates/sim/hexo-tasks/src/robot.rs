@@ -205,7 +205,7 @@ pub const STAND_HEIGHT: f64 = 0.7837;
 /// The upper body's resting pose while the other arm works: arms hanging beside the body
 /// (the G1's elbow is at 90° at 0; 1.3 lets the forearm hang), clear of the table (SDK order of one arm, left; the right mirrors the
 /// rolls and yaws).
-pub const REST_ARM_LEFT: [f64; 7] = [0.2, 0.2, 0.0, 1.3, 0.0, 0.0, 0.0];
+pub const REST_ARM_LEFT: [f64; 7] = [0.2, 0.3, 0.0, 1.3, 0.0, 0.0, 0.0];
 
 /// One arm's rest pose.
 #[must_use]
