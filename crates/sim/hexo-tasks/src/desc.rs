@@ -420,14 +420,15 @@ impl Library {
     fn validate(&self) -> Result<(), TaskError> {
         let bad = |m: String| Err(TaskError::Invalid(m));
         for o in self.objects.values() {
-            if !(o.mass > 0.0 && o.mass.is_finite()) || !(o.half_height > 0.0) {
+            let positive = |v: f64| v.is_finite() && v > 0.0;
+            if !positive(o.mass) || !positive(o.half_height) {
                 return bad(format!("objects/{}.toml: mass and half_height must be > 0", o.name));
             }
             if o.geoms.is_empty() {
                 return bad(format!("objects/{}.toml: no geoms", o.name));
             }
             for g in &o.geoms {
-                if g.size.len() != g.size_count() || g.size.iter().any(|s| !(*s > 0.0)) {
+                if g.size.len() != g.size_count() || !g.size.iter().all(|s| positive(*s)) {
                     return bad(format!(
                         "objects/{}.toml: geom {} of type {:?} needs {} positive sizes, has {:?}",
                         o.name,

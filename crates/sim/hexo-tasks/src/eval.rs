@@ -59,6 +59,8 @@ pub struct EvalConfig {
     pub seed: u64,
     /// Worker threads (0: all cores).
     pub threads: usize,
+    /// The expert's settings.
+    pub expert: ExpertConfig,
 }
 
 impl Default for EvalConfig {
@@ -71,6 +73,7 @@ impl Default for EvalConfig {
             trials: 10,
             seed: 0,
             threads: 0,
+            expert: ExpertConfig::default(),
         }
     }
 }
@@ -160,7 +163,7 @@ pub fn run_trial(model: &RobotTaskModel, cfg: &EvalConfig, index: u32) -> Result
     let (sample, rng) = TaskSample::draw(&model.task, &model.scene, &objs, cfg.seed, index);
     let lower = cfg.lower_body.build()?;
     let mut trial = RobotTrial::new(model, sample, lower)?;
-    let mut expert = PlaceExpert::new(&trial, rng, ExpertConfig::default())?;
+    let mut expert = PlaceExpert::new(&trial, rng, cfg.expert)?;
     let limit = model.task.time_limit_s;
     let mut verdict = Verdict::Pending;
     while trial.time() < limit {

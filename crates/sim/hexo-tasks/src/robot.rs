@@ -356,8 +356,8 @@ fn task_ids(sim: &SimModel, objects: &[ObjectDesc]) -> Result<TaskIds, TaskError
     for (k, p) in ["L_", "R_"].into_iter().enumerate() {
         let base = sim.id(ObjKind::mjOBJ_BODY, &format!("{p}hand_base_link"))?;
         hand_base[k] = base;
-        for g in 0..ngeom {
-            let mut b = usize::try_from(geom_body[g]).unwrap_or(0);
+        for (g, &gb) in geom_body.iter().enumerate().take(ngeom) {
+            let mut b = usize::try_from(gb).unwrap_or(0);
             while b != 0 && b != base {
                 b = usize::try_from(parent[b]).unwrap_or(0);
             }
@@ -593,9 +593,9 @@ impl<'m> RobotTrial<'m> {
             } else {
                 continue;
             };
-            for k in 0..2 {
-                if m.ids.hand_geoms[k].contains(&other) {
-                    touching[k] = true;
+            for (t, hand) in touching.iter_mut().zip(&m.ids.hand_geoms) {
+                if hand.contains(&other) {
+                    *t = true;
                 }
             }
         }

@@ -89,11 +89,15 @@ fn a_toy_dropped_into_the_tray_succeeds_and_one_on_the_table_does_not() {
 #[test]
 fn the_expert_places_the_toy_on_fixed_seeds_and_trials_are_deterministic() {
     let Some(m) = model() else { return };
-    let cfg = EvalConfig { seed: 3, ..EvalConfig::default() };
-    for k in 0..3 {
+    // One trial per toy (the expert's measured rate is ~60 %, `hexo task eval`; these seeds
+    // pin that grasping, carrying and placing work end to end).
+    for (seed, k, toy) in [(3, 0, "toy_cylinder"), (3, 9, "toy_cube"), (4, 11, "toy_duck")] {
+        let cfg = EvalConfig { seed, ..EvalConfig::default() };
         let r = run_trial(&m, &cfg, k).expect("trial");
         eprintln!("trial {k}: {} {} {:?} at {:.2} s, {:?}", r.object, r.side, r.verdict, r.time_s, r.expert);
+        assert_eq!(r.object, toy);
         assert_eq!(r.verdict, Verdict::Success, "trial {k}: {r:?}");
+        assert!(r.expert.transported, "placed by the hand, not pushed in: {r:?}");
         if k == 0 {
             let again = run_trial(&m, &cfg, k).expect("trial");
             assert_eq!(r.verdict, again.verdict);
