@@ -116,6 +116,7 @@ fn eval(lib: &Library, a: &EvalArgs) -> anyhow::Result<()> {
         trials: a.trials,
         seed: a.seed,
         threads: a.threads,
+        ..EvalConfig::default()
     };
     let started = Instant::now();
     let report = evaluate(lib, &cfg).context("evaluation")?;

@@ -200,8 +200,14 @@ pub fn evaluate(lib: &Library, cfg: &EvalConfig) -> Result<EvalReport, TaskError
 /// # Errors
 /// As [`evaluate`].
 pub fn evaluate_on(model: &RobotTaskModel, cfg: &EvalConfig) -> Result<EvalReport, TaskError> {
-    // Fail early on a lower body that cannot be built.
+    // Fail early on a lower body that cannot be built, and on a task the expert cannot do.
     let lower_name = cfg.lower_body.build()?.name().to_owned();
+    if model.task.walk.is_some() {
+        return Err(TaskError::Unsupported(format!(
+            "the expert of task {} (walk, then place) is not written yet; place_toy works",
+            model.task.name
+        )));
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(cfg.threads)
         .build()

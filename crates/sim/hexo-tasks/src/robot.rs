@@ -191,11 +191,14 @@ impl LowerBody for KinematicLowerBody {
         let vx = c * cmd.vx - s * cmd.vy;
         let vy = s * cmd.vx + c * cmd.vy;
         let vz = (cmd.height - self.height) / dt.max(1e-9);
+        // Written at the current pose with the commanded velocity: the integration of this step
+        // carries the pelvis to the next pose, which the state already holds for the next write.
+        self.write(data, [vx, vy, vz], cmd.yaw_rate)?;
         self.xy_yaw[0] += vx * dt;
         self.xy_yaw[1] += vy * dt;
         self.xy_yaw[2] += cmd.yaw_rate * dt;
         self.height = cmd.height;
-        self.write(data, [vx, vy, vz], cmd.yaw_rate)
+        Ok(())
     }
 }
 
