@@ -10,12 +10,16 @@ fn main() {
     }
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
     println!("cargo::rerun-if-changed={}", root.display());
-    let mut out = String::from("/// Every built-in asset: (path under `assets/`, text).\npub const BUILTIN: &[(&str, &str)] = &[\n");
+    let mut out = String::from(
+        "/// Every built-in asset: (path under `assets/`, text).\npub const BUILTIN: &[(&str, &str)] = &[\n",
+    );
     let mut files = Vec::new();
     for kind in ["scenes", "objects", "tasks"] {
         let dir = root.join(kind);
         println!("cargo::rerun-if-changed={}", dir.display());
-        let Ok(rd) = std::fs::read_dir(&dir) else { continue };
+        let Ok(rd) = std::fs::read_dir(&dir) else {
+            continue;
+        };
         for e in rd.flatten() {
             let p = e.path();
             if p.extension().is_some_and(|x| x == "toml") {
@@ -25,10 +29,15 @@ fn main() {
     }
     files.sort();
     for (rel, p) in files {
-        let _ = writeln!(out, "    ({rel:?}, include_str!({:?})),", p.display().to_string());
+        let _ = writeln!(
+            out,
+            "    ({rel:?}, include_str!({:?})),",
+            p.display().to_string()
+        );
     }
     out.push_str("];\n");
-    let dest = Path::new(&std::env::var("OUT_DIR").unwrap_or_else(|_| ".".into())).join("builtin.rs");
+    let dest =
+        Path::new(&std::env::var("OUT_DIR").unwrap_or_else(|_| ".".into())).join("builtin.rs");
     if let Err(e) = std::fs::write(&dest, out) {
         println!("cargo::warning=cannot write {}: {e}", dest.display());
     }

@@ -85,7 +85,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 println!("scene  {:<16} {}", s.name, s.description);
             }
             for o in lib.objects.values() {
-                println!("object {:<16} {:.0} g  {}", o.name, o.mass * 1e3, o.description);
+                println!(
+                    "object {:<16} {:.0} g  {}",
+                    o.name,
+                    o.mass * 1e3,
+                    o.description
+                );
             }
             Ok(())
         }
@@ -142,7 +147,10 @@ fn eval(lib: &Library, a: &EvalArgs) -> anyhow::Result<()> {
         let mut summary = serde_json::to_value(&report)?;
         if let Some(o) = summary.as_object_mut() {
             o.remove("results");
-            o.insert("ci95".into(), serde_json::json!([report.ci95.0, report.ci95.1]));
+            o.insert(
+                "ci95".into(),
+                serde_json::json!([report.ci95.0, report.ci95.1]),
+            );
             o.insert("wall_s".into(), serde_json::json!(wall));
         }
         println!("{}", serde_json::to_string(&summary)?);

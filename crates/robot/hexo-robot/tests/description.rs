@@ -143,7 +143,9 @@ fn leg_torque_scene_has_motors_on_the_legs_and_policy_gain_servos_elsewhere() {
 #[test]
 fn grasping_contact_model_and_extra_bodies_reach_the_scene() {
     let Some(desc) = load() else { return };
-    let plain = hexo_robot::scene::generate(&desc, &SceneConfig::default()).unwrap().xml;
+    let plain = hexo_robot::scene::generate(&desc, &SceneConfig::default())
+        .unwrap()
+        .xml;
     let cfg = SceneConfig {
         render_meshes: hexo_robot::RenderMeshes::None,
         contact: hexo_robot::ContactModel::grasping(),
@@ -159,14 +161,23 @@ fn grasping_contact_model_and_extra_bodies_reach_the_scene() {
     let (plain, doc) = (doc(&plain), doc(&xml));
     let opt = |d: &hexo_robot::xml::Element| {
         let o = d.find_child("option").unwrap();
-        (o.get("cone").unwrap().to_owned(), o.get("impratio").unwrap().to_owned())
+        (
+            o.get("cone").unwrap().to_owned(),
+            o.get("impratio").unwrap().to_owned(),
+        )
     };
     assert_eq!(opt(&plain), ("pyramidal".into(), "1".into()));
     assert_eq!(opt(&doc), ("elliptic".into(), "30".into()));
     let mut friction = Vec::new();
     doc.visit(&mut |e| {
         if e.name == "default" && e.get("class") == Some("inspire_collision") {
-            friction.push(e.find_child("geom").unwrap().get("friction").unwrap().to_owned());
+            friction.push(
+                e.find_child("geom")
+                    .unwrap()
+                    .get("friction")
+                    .unwrap()
+                    .to_owned(),
+            );
         }
     });
     assert_eq!(friction, vec!["1.5 0.05 0.002".to_owned()]);

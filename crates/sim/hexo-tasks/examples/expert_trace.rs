@@ -80,7 +80,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             if std::env::var_os("CONTACTS").is_some() {
                 for c in trial.data.mj.contact() {
-                    let n = |g: i32| model.sim.name(hexo_sim::ObjKind::mjOBJ_GEOM, usize::try_from(g).unwrap_or(0)).unwrap_or_default();
+                    let n = |g: i32| {
+                        model
+                            .sim
+                            .name(
+                                hexo_sim::ObjKind::mjOBJ_GEOM,
+                                usize::try_from(g).unwrap_or(0),
+                            )
+                            .unwrap_or_default()
+                    };
                     println!("    {} – {} dist {:.4}", n(c.geom1), n(c.geom2), c.dist);
                 }
             }
@@ -91,6 +99,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             break;
         }
     }
-    println!("{:?}; wall {:.2} s for {:.2} s simulated", expert.log, started.elapsed().as_secs_f64(), trial.time());
+    println!(
+        "{:?}; wall {:.2} s for {:.2} s simulated",
+        expert.log,
+        started.elapsed().as_secs_f64(),
+        trial.time()
+    );
     Ok(())
 }

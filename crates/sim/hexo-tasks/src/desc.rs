@@ -81,7 +81,10 @@ impl TrayDesc {
     /// Inner half extents (inside the walls), m.
     #[must_use]
     pub fn inner_half(&self) -> [f64; 2] {
-        [self.half[0] - 2.0 * self.wall, self.half[1] - 2.0 * self.wall]
+        [
+            self.half[0] - 2.0 * self.wall,
+            self.half[1] - 2.0 * self.wall,
+        ]
     }
 }
 
@@ -340,8 +343,12 @@ impl Library {
     pub fn builtin() -> Result<&'static Library, TaskError> {
         static LIB: std::sync::OnceLock<Result<Library, String>> = std::sync::OnceLock::new();
         LIB.get_or_init(|| {
-            Self::from_texts(builtin::BUILTIN.iter().map(|(p, t)| ((*p).to_owned(), (*t).to_owned())))
-                .map_err(|e| e.to_string())
+            Self::from_texts(
+                builtin::BUILTIN
+                    .iter()
+                    .map(|(p, t)| ((*p).to_owned(), (*t).to_owned())),
+            )
+            .map_err(|e| e.to_string())
         })
         .as_ref()
         .map_err(|e| TaskError::Invalid(e.clone()))
@@ -370,7 +377,10 @@ impl Library {
                     path: p.clone(),
                     source: e,
                 })?;
-                let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                let name = p
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
                 texts.push((format!("{kind}/{name}"), text));
             }
         }
@@ -396,7 +406,9 @@ impl Library {
                 if name == stem {
                     Ok(())
                 } else {
-                    Err(TaskError::Invalid(format!("{path}: name '{name}' must be the file's stem '{stem}'")))
+                    Err(TaskError::Invalid(format!(
+                        "{path}: name '{name}' must be the file's stem '{stem}'"
+                    )))
                 }
             };
             if path.starts_with("scenes/") {
@@ -422,7 +434,10 @@ impl Library {
         for o in self.objects.values() {
             let positive = |v: f64| v.is_finite() && v > 0.0;
             if !positive(o.mass) || !positive(o.half_height) {
-                return bad(format!("objects/{}.toml: mass and half_height must be > 0", o.name));
+                return bad(format!(
+                    "objects/{}.toml: mass and half_height must be > 0",
+                    o.name
+                ));
             }
             if o.geoms.is_empty() {
                 return bad(format!("objects/{}.toml: no geoms", o.name));
@@ -439,17 +454,28 @@ impl Library {
                     ));
                 }
                 if g.kind == GeomType::Mesh && g.mesh.is_none() {
-                    return bad(format!("objects/{}.toml: mesh geom {} has no mesh file", o.name, g.name));
+                    return bad(format!(
+                        "objects/{}.toml: mesh geom {} has no mesh file",
+                        o.name, g.name
+                    ));
                 }
             }
         }
         for s in self.scenes.values() {
             if !hexo_sensors::scene::Scene::NAMES.contains(&s.room.as_str()) {
-                return bad(format!("scenes/{}.toml: unknown room '{}' (known: {})", s.name, s.room, hexo_sensors::scene::Scene::NAMES.join(", ")));
+                return bad(format!(
+                    "scenes/{}.toml: unknown room '{}' (known: {})",
+                    s.name,
+                    s.room,
+                    hexo_sensors::scene::Scene::NAMES.join(", ")
+                ));
             }
             let t = &s.tray;
             if t.inner_half().iter().any(|h| *h <= 0.0) || t.rim <= t.floor {
-                return bad(format!("scenes/{}.toml: tray walls leave no inside", s.name));
+                return bad(format!(
+                    "scenes/{}.toml: tray walls leave no inside",
+                    s.name
+                ));
             }
         }
         for t in self.tasks.values() {
@@ -479,17 +505,26 @@ impl Library {
                 ("spawn.yaw_deg", t.spawn.yaw_deg),
                 ("tempo.speed", t.tempo.speed),
             ];
-            let walk = t.walk.iter().flat_map(|w| [("walk.distance", w.distance), ("walk.speed", w.speed)]);
+            let walk = t
+                .walk
+                .iter()
+                .flat_map(|w| [("walk.distance", w.distance), ("walk.speed", w.speed)]);
             for (what, [lo, hi]) in ranges.into_iter().chain(walk) {
                 if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-                    return bad(format!("tasks/{}.toml: {what} [{lo}, {hi}] must be a finite range", t.name));
+                    return bad(format!(
+                        "tasks/{}.toml: {what} [{lo}, {hi}] must be a finite range",
+                        t.name
+                    ));
                 }
             }
             if t.tempo.speed[0] <= 0.1 || t.walk.as_ref().is_some_and(|w| w.speed[0] <= 0.1) {
                 return bad(format!("tasks/{}.toml: speeds must be above 0.1", t.name));
             }
             if t.walk.as_ref().is_some_and(|w| w.distance[0] < 0.5) {
-                return bad(format!("tasks/{}.toml: walk.distance must be at least 0.5 m", t.name));
+                return bad(format!(
+                    "tasks/{}.toml: walk.distance must be at least 0.5 m",
+                    t.name
+                ));
             }
         }
         Ok(())
@@ -524,18 +559,24 @@ impl Library {
     /// # Errors
     /// [`TaskError::UnknownName`] listing the valid names.
     pub fn object(&self, name: &str) -> Result<&ObjectDesc, TaskError> {
-        self.objects.get(name).ok_or_else(|| TaskError::UnknownName {
-            kind: "object",
-            name: name.to_owned(),
-            valid: self.objects.keys().cloned().collect(),
-        })
+        self.objects
+            .get(name)
+            .ok_or_else(|| TaskError::UnknownName {
+                kind: "object",
+                name: name.to_owned(),
+                valid: self.objects.keys().cloned().collect(),
+            })
     }
 
     /// The objects of a task's set, in the set's order.
     ///
     /// # Errors
     /// [`TaskError::EmptySet`] when the task has no objects in that set.
-    pub fn object_set(&self, task: &TaskDesc, set: ObjectSet) -> Result<Vec<&ObjectDesc>, TaskError> {
+    pub fn object_set(
+        &self,
+        task: &TaskDesc,
+        set: ObjectSet,
+    ) -> Result<Vec<&ObjectDesc>, TaskError> {
         let names = match set {
             ObjectSet::Train => &task.objects.train,
             ObjectSet::Unseen => &task.objects.unseen,

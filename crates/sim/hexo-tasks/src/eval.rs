@@ -157,7 +157,11 @@ pub struct EvalReport {
 ///
 /// # Errors
 /// [`TaskError`] from the simulation or the expert.
-pub fn run_trial(model: &RobotTaskModel, cfg: &EvalConfig, index: u32) -> Result<TrialResult, TaskError> {
+pub fn run_trial(
+    model: &RobotTaskModel,
+    cfg: &EvalConfig,
+    index: u32,
+) -> Result<TrialResult, TaskError> {
     let started = Instant::now();
     let objs: Vec<&crate::ObjectDesc> = model.objects.iter().collect();
     let (sample, rng) = TaskSample::draw(&model.task, &model.scene, &objs, cfg.seed, index);
@@ -221,11 +225,24 @@ pub fn evaluate_on(model: &RobotTaskModel, cfg: &EvalConfig) -> Result<EvalRepor
     Ok(summarise(model, cfg, &lower_name, results))
 }
 
-fn summarise(model: &RobotTaskModel, cfg: &EvalConfig, lower: &str, results: Vec<TrialResult>) -> EvalReport {
+fn summarise(
+    model: &RobotTaskModel,
+    cfg: &EvalConfig,
+    lower: &str,
+    results: Vec<TrialResult>,
+) -> EvalReport {
     let n = u32::try_from(results.len()).unwrap_or(u32::MAX);
-    let count = |f: &dyn Fn(&TrialResult) -> bool| u32::try_from(results.iter().filter(|r| f(r)).count()).unwrap_or(0);
+    let count = |f: &dyn Fn(&TrialResult) -> bool| {
+        u32::try_from(results.iter().filter(|r| f(r)).count()).unwrap_or(0)
+    };
     let successes = count(&|r| r.verdict == Verdict::Success);
-    let rate = |k: u32| if n == 0 { 0.0 } else { f64::from(k) / f64::from(n) };
+    let rate = |k: u32| {
+        if n == 0 {
+            0.0
+        } else {
+            f64::from(k) / f64::from(n)
+        }
+    };
     let mut per_object: BTreeMap<String, (u32, u32)> = BTreeMap::new();
     for r in &results {
         let e = per_object.entry(r.object.clone()).or_default();
@@ -234,9 +251,17 @@ fn summarise(model: &RobotTaskModel, cfg: &EvalConfig, lower: &str, results: Vec
             e.0 += 1;
         }
     }
-    let times: Vec<f64> = results.iter().filter(|r| r.verdict == Verdict::Success).map(|r| r.time_s).collect();
+    let times: Vec<f64> = results
+        .iter()
+        .filter(|r| r.verdict == Verdict::Success)
+        .map(|r| r.time_s)
+        .collect();
     #[allow(clippy::cast_precision_loss)]
-    let mean_time_s = if times.is_empty() { 0.0 } else { times.iter().sum::<f64>() / times.len() as f64 };
+    let mean_time_s = if times.is_empty() {
+        0.0
+    } else {
+        times.iter().sum::<f64>() / times.len() as f64
+    };
     let sim: f64 = results.iter().map(|r| r.time_s).sum();
     let wall: f64 = results.iter().map(|r| r.wall_s).sum();
     EvalReport {
@@ -259,7 +284,15 @@ fn summarise(model: &RobotTaskModel, cfg: &EvalConfig, lower: &str, results: Vec
         falls: count(&|r| r.verdict == Verdict::Fallen),
         mean_time_s,
         per_object,
-        mean_attempts: if n == 0 { 0.0 } else { results.iter().map(|r| f64::from(r.expert.attempts)).sum::<f64>() / f64::from(n) },
+        mean_attempts: if n == 0 {
+            0.0
+        } else {
+            results
+                .iter()
+                .map(|r| f64::from(r.expert.attempts))
+                .sum::<f64>()
+                / f64::from(n)
+        },
         real_time_factor: if wall > 0.0 { sim / wall } else { 0.0 },
         results,
     }

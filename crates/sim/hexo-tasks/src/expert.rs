@@ -135,9 +135,16 @@ fn min_jerk(x: f64) -> f64 {
 impl Segment {
     fn at(&self, t: f64) -> (Isometry3<f64>, f64) {
         let u = min_jerk((t - self.t0) / self.dur.max(1e-6));
-        let p = self.from.translation.vector.lerp(&self.to.translation.vector, u);
+        let p = self
+            .from
+            .translation
+            .vector
+            .lerp(&self.to.translation.vector, u);
         let r = self.from.rotation.slerp(&self.to.rotation, u);
-        (Isometry3::from_parts(Translation3::from(p), r), self.c_from + u * (self.c_to - self.c_from))
+        (
+            Isometry3::from_parts(Translation3::from(p), r),
+            self.c_from + u * (self.c_to - self.c_from),
+        )
     }
 
     fn done(&self, t: f64) -> bool {
@@ -202,11 +209,25 @@ impl PlaceExpert {
     ///
     /// # Errors
     /// [`TaskError::Kin`] when the robot model lacks the hand bodies.
-    pub fn new(trial: &RobotTrial<'_>, rng: ChaCha8Rng, cfg: ExpertConfig) -> Result<Self, TaskError> {
+    pub fn new(
+        trial: &RobotTrial<'_>,
+        rng: ChaCha8Rng,
+        cfg: ExpertConfig,
+    ) -> Result<Self, TaskError> {
         let side = trial.sample.side;
         let kin = &trial.model.kin;
         let a = kin.arm_joints(side);
-        let arm = [a[0], a[1], a[2], a[3], a[4], a[5], a[6], kin.body_joints[12], kin.body_joints[14]];
+        let arm = [
+            a[0],
+            a[1],
+            a[2],
+            a[3],
+            a[4],
+            a[5],
+            a[6],
+            kin.body_joints[12],
+            kin.body_joints[14],
+        ];
         let hand_body = kin.model.body_id(match side {
             Side::Left => "L_hand_base_link",
             Side::Right => "R_hand_base_link",
@@ -275,7 +296,12 @@ impl PlaceExpert {
     fn grasp_pose(&mut self, trial: &RobotTrial<'_>, obj: &Isometry3<f64>) -> Isometry3<f64> {
         let o = &trial.model.objects[trial.object];
         let (_, _, oyaw) = obj.rotation.euler_angles();
-        let pelvis_yaw = trial.privileged().world_from_pelvis.rotation.euler_angles().2;
+        let pelvis_yaw = trial
+            .privileged()
+            .world_from_pelvis
+            .rotation
+            .euler_angles()
+            .2;
         let rel = wrap_mod(oyaw - pelvis_yaw, o.grasp_symmetry_deg.to_radians());
         let r = self.hand_rotation(pelvis_yaw + rel);
         let n = self.cfg.noise;
@@ -309,7 +335,10 @@ impl PlaceExpert {
     }
 
     fn up(p: &Isometry3<f64>, dz: f64) -> Isometry3<f64> {
-        Isometry3::from_parts(Translation3::from(p.translation.vector + Vector3::new(0.0, 0.0, dz)), p.rotation)
+        Isometry3::from_parts(
+            Translation3::from(p.translation.vector + Vector3::new(0.0, 0.0, dz)),
+            p.rotation,
+        )
     }
 
     fn on_table(trial: &RobotTrial<'_>, p: &Privileged) -> bool {
@@ -339,7 +368,8 @@ impl PlaceExpert {
                 // The reach ends above and behind the pre-grasp pose, so the fingers come to
                 // the toy from above and never sweep through the table's edge.
                 let mut to = Self::up(&self.pre_grasp, 0.08);
-                to.translation.vector += p.world_from_pelvis.rotation * Vector3::new(-0.10, 0.0, 0.0);
+                to.translation.vector +=
+                    p.world_from_pelvis.rotation * Vector3::new(-0.10, 0.0, 0.0);
                 self.start(t, ExpertPhase::Reach, 1.6, to, 0.0);
                 // Reach in joint space to a global IK solution of the pre-grasp pose (tracking a
                 // Cartesian path from the hanging arm gets caught at joint limits).
@@ -365,7 +395,8 @@ impl PlaceExpert {
             ExpertPhase::Lift => {
                 let o = p.world_from_object.translation.vector;
                 let h = trial.model.objects[trial.object].half_height;
-                let lifted = o.z > trial.model.scene.table.height + h + 0.5 * c.lift && p.touching[k];
+                let lifted =
+                    o.z > trial.model.scene.table.height + h + 0.5 * c.lift && p.touching[k];
                 if !lifted {
                     let to = Self::up(&self.last_pose, c.approach);
                     self.start(t, ExpertPhase::Recover, 0.6, to, -1.0);
@@ -375,8 +406,15 @@ impl PlaceExpert {
                 let hand = p.world_from_hand[k];
                 self.hand_from_object = Some(hand.inverse() * p.world_from_object);
                 let tray = trial.model.tray;
-                let target = Vector3::new(tray.center[0], tray.center[1], tray.floor_z + h + c.release_gap + c.over_tray);
-                let to = Isometry3::from_parts(Translation3::from(self.last_pose.translation.vector + (target - o)), self.last_pose.rotation);
+                let target = Vector3::new(
+                    tray.center[0],
+                    tray.center[1],
+                    tray.floor_z + h + c.release_gap + c.over_tray,
+                );
+                let to = Isometry3::from_parts(
+                    Translation3::from(self.last_pose.translation.vector + (target - o)),
+                    self.last_pose.rotation,
+                );
                 let dist = (target - o).norm();
                 self.start(t, ExpertPhase::Carry, (dist / 0.12).max(1.0), to, 1.0);
             }
@@ -422,7 +460,11 @@ impl PlaceExpert {
             (1.7 * closure, 0.5 * closure, 1.3)
         } else {
             // Opening for release: thumb rotation swings out to its lower limit.
-            (0.0, 0.0, 1.3 + closure * (1.3 - lower(Finger::ThumbRotation).lower))
+            (
+                0.0,
+                0.0,
+                1.3 + closure * (1.3 - lower(Finger::ThumbRotation).lower),
+            )
         };
         for f in [Finger::Pinky, Finger::Ring, Finger::Middle, Finger::Index] {
             set(cmd, f, fingers);
@@ -435,7 +477,10 @@ impl PlaceExpert {
     ///
     /// # Errors
     /// [`TaskError::Kin`], [`TaskError::Sim`].
-    pub fn act(&mut self, trial: &RobotTrial<'_>) -> Result<(BaseCommand, UpperCommand), TaskError> {
+    pub fn act(
+        &mut self,
+        trial: &RobotTrial<'_>,
+    ) -> Result<(BaseCommand, UpperCommand), TaskError> {
         let p = trial.privileged();
         if self.seg.done(p.t) {
             self.next_phase(trial, &p);
@@ -454,12 +499,21 @@ impl PlaceExpert {
         for (i, q) in ik_indices(self.side).into_iter().zip(self.arm_q) {
             cmd.body[i] = q;
         }
-        let c = if self.phase == ExpertPhase::Done { -1.0 } else { closure };
+        let c = if self.phase == ExpertPhase::Done {
+            -1.0
+        } else {
+            closure
+        };
         self.hands(c, &mut cmd);
         Ok((BaseCommand::stand(STAND_HEIGHT), cmd))
     }
 
-    fn solve(&mut self, trial: &RobotTrial<'_>, p: &Privileged, pose: &Isometry3<f64>) -> Result<(), TaskError> {
+    fn solve(
+        &mut self,
+        trial: &RobotTrial<'_>,
+        p: &Privileged,
+        pose: &Isometry3<f64>,
+    ) -> Result<(), TaskError> {
         let kin = &trial.model.kin;
         let body = trial.data.body_q()?;
         let mut body_q: [f64; NUM_BODY_JOINTS] = body;
@@ -475,7 +529,14 @@ impl PlaceExpert {
             ..IkOptions::default()
         };
         let target = IkTarget::new(self.hand_body, Goal::pose(*pose).with_weights(1.0, 0.3));
-        solve_ik(&kin.model, &mut self.kin, &mut self.q, &self.arm, &[target], &opts)?;
+        solve_ik(
+            &kin.model,
+            &mut self.kin,
+            &mut self.q,
+            &self.arm,
+            &[target],
+            &opts,
+        )?;
         for (slot, id) in self.arm_q.iter_mut().zip(self.arm) {
             *slot = self.q[kin.model.joints()[id.0].qpos_adr];
         }
@@ -488,7 +549,12 @@ impl PlaceExpert {
 
     /// IK of `pose` from several seeds; the best solution (position error, then the waist's
     /// excursion), or `None` if the kinematics fail.
-    fn global_ik(&mut self, trial: &RobotTrial<'_>, p: &Privileged, pose: &Isometry3<f64>) -> Option<[f64; 9]> {
+    fn global_ik(
+        &mut self,
+        trial: &RobotTrial<'_>,
+        p: &Privileged,
+        pose: &Isometry3<f64>,
+    ) -> Option<[f64; 9]> {
         let kin = &trial.model.kin;
         let body = trial.data.body_q().ok()?;
         let hand = trial.data.hand_q().ok()?;
@@ -508,18 +574,30 @@ impl PlaceExpert {
                 }
             }
             let mut body_q = body;
-            for (i, q) in ik_indices(self.side).into_iter().zip([s[0], s[1], s[2], s[3], s[4], s[5], s[6], 0.0, 0.0]) {
+            for (i, q) in ik_indices(self.side)
+                .into_iter()
+                .zip([s[0], s[1], s[2], s[3], s[4], s[5], s[6], 0.0, 0.0])
+            {
                 body_q[i] = q;
             }
             let mut q = kin.q_from_joints(&p.world_from_pelvis, &body_q, &hand);
-            let Ok(rep) = solve_ik(&kin.model, &mut self.kin, &mut q, &self.arm, &[target], &opts) else {
+            let Ok(rep) = solve_ik(
+                &kin.model,
+                &mut self.kin,
+                &mut q,
+                &self.arm,
+                &[target],
+                &opts,
+            ) else {
                 continue;
             };
             let mut sol = [0.0; 9];
             for (slot, id) in sol.iter_mut().zip(self.arm) {
                 *slot = q[kin.model.joints()[id.0].qpos_adr];
             }
-            let score = rep.position_error + 0.05 * rep.orientation_error + 0.01 * (sol[7].abs() + sol[8].abs());
+            let score = rep.position_error
+                + 0.05 * rep.orientation_error
+                + 0.01 * (sol[7].abs() + sol[8].abs());
             if best.is_none_or(|(b, _)| score < b) {
                 best = Some((score, sol));
             }

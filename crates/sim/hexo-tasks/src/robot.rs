@@ -24,7 +24,9 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use crate::TaskError;
 use crate::desc::{Library, ObjectDesc, ObjectSet, SceneDesc, TaskDesc};
 use crate::sample::TaskSample;
-use crate::scene::{Collide, FLOOR_ASSETS, ObjectMode, geom_xml, object_body_xml, static_primitives};
+use crate::scene::{
+    Collide, FLOOR_ASSETS, ObjectMode, geom_xml, object_body_xml, static_primitives,
+};
 use crate::success::{PlaceDetector, PlaceObservation, TrayBox, Verdict, fallen};
 
 /// The base command of the lower body, `[vx, vy, ωz, h]` (heading frame, m/s, rad/s, m).
@@ -65,12 +67,21 @@ pub trait LowerBody: Send {
     ///
     /// # Errors
     /// [`TaskError::Sim`] for a scene without the robot.
-    fn reset(&mut self, data: &mut SimData<'_>, world_from_pelvis: &Isometry3<f64>) -> Result<(), TaskError>;
+    fn reset(
+        &mut self,
+        data: &mut SimData<'_>,
+        world_from_pelvis: &Isometry3<f64>,
+    ) -> Result<(), TaskError>;
     /// Before each physics step: drives the pelvis and legs for `cmd` over `dt`.
     ///
     /// # Errors
     /// [`TaskError::Sim`].
-    fn before_step(&mut self, data: &mut SimData<'_>, cmd: &BaseCommand, dt: f64) -> Result<(), TaskError>;
+    fn before_step(
+        &mut self,
+        data: &mut SimData<'_>,
+        cmd: &BaseCommand,
+        dt: f64,
+    ) -> Result<(), TaskError>;
 }
 
 /// Which lower body a trial runs with.
@@ -177,7 +188,11 @@ impl LowerBody for KinematicLowerBody {
         "kinematic"
     }
 
-    fn reset(&mut self, data: &mut SimData<'_>, world_from_pelvis: &Isometry3<f64>) -> Result<(), TaskError> {
+    fn reset(
+        &mut self,
+        data: &mut SimData<'_>,
+        world_from_pelvis: &Isometry3<f64>,
+    ) -> Result<(), TaskError> {
         let t = world_from_pelvis.translation.vector;
         let (_, _, yaw) = world_from_pelvis.rotation.euler_angles();
         self.xy_yaw = [t.x, t.y, yaw];
@@ -185,7 +200,12 @@ impl LowerBody for KinematicLowerBody {
         self.write(data, [0.0; 3], 0.0)
     }
 
-    fn before_step(&mut self, data: &mut SimData<'_>, cmd: &BaseCommand, dt: f64) -> Result<(), TaskError> {
+    fn before_step(
+        &mut self,
+        data: &mut SimData<'_>,
+        cmd: &BaseCommand,
+        dt: f64,
+    ) -> Result<(), TaskError> {
         let yaw = self.xy_yaw[2];
         let (s, c) = yaw.sin_cos();
         let vx = c * cmd.vx - s * cmd.vy;
@@ -272,7 +292,8 @@ impl RobotTaskModel {
     /// [`TaskError::UnknownName`], [`TaskError::EmptySet`], [`TaskError::Sim`] (robot assets
     /// missing, MuJoCo rejected the scene).
     pub fn new(lib: &Library, task: &str, set: ObjectSet) -> Result<Self, TaskError> {
-        let desc = RobotDescription::load(&hexo_robot::default_assets_dir()).map_err(hexo_sim::SimError::from)?;
+        let desc = RobotDescription::load(&hexo_robot::default_assets_dir())
+            .map_err(hexo_sim::SimError::from)?;
         Self::with_robot(lib, task, set, &desc, RenderMeshes::None)
     }
 
@@ -304,7 +325,8 @@ impl RobotTaskModel {
         }
         world.push_str("</worldbody>\n");
         let parse = |text: &str| {
-            hexo_robot::xml::Element::parse(text).map_err(|e| TaskError::Invalid(format!("generated scene XML: {e}")))
+            hexo_robot::xml::Element::parse(text)
+                .map_err(|e| TaskError::Invalid(format!("generated scene XML: {e}")))
         };
         let world = parse(&world)?;
         let assets = parse(&format!("<asset>{FLOOR_ASSETS}</asset>"))?;
@@ -454,12 +476,18 @@ impl<'m> RobotTrial<'m> {
     ///
     /// # Errors
     /// [`TaskError::Sim`], [`TaskError::Invalid`] for a sample of another object set.
-    pub fn new(model: &'m RobotTaskModel, sample: TaskSample, mut lower: Box<dyn LowerBody>) -> Result<Self, TaskError> {
+    pub fn new(
+        model: &'m RobotTaskModel,
+        sample: TaskSample,
+        mut lower: Box<dyn LowerBody>,
+    ) -> Result<Self, TaskError> {
         let object = model
             .objects
             .iter()
             .position(|o| o.name == sample.object)
-            .ok_or_else(|| TaskError::Invalid(format!("object {} is not in this model", sample.object)))?;
+            .ok_or_else(|| {
+                TaskError::Invalid(format!("object {} is not in this model", sample.object))
+            })?;
         let mut data = SimData::new(&model.sim);
         let idx = model.sim.robot_indices()?.clone();
         // Object on the table.
@@ -551,7 +579,11 @@ impl<'m> RobotTrial<'m> {
         self.data.set_body_ctrl(&body)?;
         self.data.set_hand_ctrl(&upper.hands)?;
         if self.gravity_feedforward {
-            let bias: Vec<f64> = self.upper_dofs.iter().map(|&d| self.data.mj.qfrc_bias()[d]).collect();
+            let bias: Vec<f64> = self
+                .upper_dofs
+                .iter()
+                .map(|&d| self.data.mj.qfrc_bias()[d])
+                .collect();
             let applied = self.data.mj.qfrc_applied_mut();
             for (&d, b) in self.upper_dofs.iter().zip(bias) {
                 applied[d] = b;
@@ -588,7 +620,10 @@ impl<'m> RobotTrial<'m> {
         let mut touching = [false; 2];
         let og = &m.ids.object_geoms[self.object];
         for c in self.data.mj.contact() {
-            let (g1, g2) = (usize::try_from(c.geom1).unwrap_or(usize::MAX), usize::try_from(c.geom2).unwrap_or(usize::MAX));
+            let (g1, g2) = (
+                usize::try_from(c.geom1).unwrap_or(usize::MAX),
+                usize::try_from(c.geom2).unwrap_or(usize::MAX),
+            );
             let other = if og.contains(&g1) {
                 g2
             } else if og.contains(&g2) {
@@ -602,7 +637,10 @@ impl<'m> RobotTrial<'m> {
                 }
             }
         }
-        let world_from_pelvis = self.data.base_pose().unwrap_or_else(|_| Isometry3::identity());
+        let world_from_pelvis = self
+            .data
+            .base_pose()
+            .unwrap_or_else(|_| Isometry3::identity());
         let torso = m.sim.robot.as_ref().map_or(0, |r| r.torso);
         let up = self.data.body_pose(torso).rotation * Vector3::z();
         let fell = fallen(world_from_pelvis.translation.z, &up, 0.45, 1.0);

@@ -24,7 +24,11 @@ pub fn episode_seed(seed: u64, index: u32) -> u64 {
 
 /// Uniform in `[lo, hi)` (`lo` for an empty range).
 pub fn uniform(rng: &mut ChaCha8Rng, [lo, hi]: Range) -> f64 {
-    if hi > lo { rng.random_range(lo..hi) } else { lo }
+    if hi > lo {
+        rng.random_range(lo..hi)
+    } else {
+        lo
+    }
 }
 
 /// The walk of a walking task.
@@ -81,7 +85,11 @@ impl TaskSample {
         let s = episode_seed(seed, index);
         let mut rng = ChaCha8Rng::seed_from_u64(s);
         let sp = &task.spawn;
-        let side = if rng.random::<bool>() { Side::Left } else { Side::Right };
+        let side = if rng.random::<bool>() {
+            Side::Left
+        } else {
+            Side::Right
+        };
         let object_index = rng.random_range(0..objects.len().max(1));
         let speed = uniform(&mut rng, task.tempo.speed);
         let depth = uniform(&mut rng, sp.depth);
@@ -119,7 +127,10 @@ impl TaskSample {
                 seed: s,
                 side,
                 object_index,
-                object: objects.get(object_index).map(|o| o.name.clone()).unwrap_or_default(),
+                object: objects
+                    .get(object_index)
+                    .map(|o| o.name.clone())
+                    .unwrap_or_default(),
                 object_xy,
                 object_yaw,
                 speed,

@@ -83,10 +83,26 @@ pub fn static_primitives(desc: &SceneDesc) -> Scene {
         tr.reflectivity,
     ));
     for (name, pos, half) in [
-        (TRAY_GEOMS[1], [tx - hx + w, ty, h + r / 2.0], [w, hy, r / 2.0]),
-        (TRAY_GEOMS[2], [tx + hx - w, ty, h + r / 2.0], [w, hy, r / 2.0]),
-        (TRAY_GEOMS[3], [tx, ty + hy - w, h + r / 2.0], [hx, w, r / 2.0]),
-        (TRAY_GEOMS[4], [tx, ty - hy + w, h + r / 2.0], [hx, w, r / 2.0]),
+        (
+            TRAY_GEOMS[1],
+            [tx - hx + w, ty, h + r / 2.0],
+            [w, hy, r / 2.0],
+        ),
+        (
+            TRAY_GEOMS[2],
+            [tx + hx - w, ty, h + r / 2.0],
+            [w, hy, r / 2.0],
+        ),
+        (
+            TRAY_GEOMS[3],
+            [tx, ty + hy - w, h + r / 2.0],
+            [hx, w, r / 2.0],
+        ),
+        (
+            TRAY_GEOMS[4],
+            [tx, ty - hy + w, h + r / 2.0],
+            [hx, w, r / 2.0],
+        ),
     ] {
         p.push(prim(name, pos, Shape::Box { half }, tr.reflectivity));
     }
@@ -219,7 +235,11 @@ pub fn object_body_xml(obj: &ObjectDesc, mode: ObjectMode) -> String {
     let mut s = String::new();
     match mode {
         ObjectMode::Mocap => {
-            let _ = writeln!(s, r#"  <body name="{}" mocap="true" pos="0 0 -5">"#, obj.name);
+            let _ = writeln!(
+                s,
+                r#"  <body name="{}" mocap="true" pos="0 0 -5">"#,
+                obj.name
+            );
         }
         ObjectMode::Free { pos, yaw } => {
             let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
@@ -248,10 +268,7 @@ pub fn object_body_xml(obj: &ObjectDesc, mode: ObjectMode) -> String {
             (Some(m), GeomType::Mesh) => format!(r#"type="mesh" mesh="{m}""#),
             _ => format!(r#"type="{}" size="{size}""#, geom_type(g.kind)),
         };
-        let rgba = format!(
-            "{} {} {} {}",
-            g.rgba[0], g.rgba[1], g.rgba[2], g.rgba[3]
-        );
+        let rgba = format!("{} {} {} {}", g.rgba[0], g.rgba[1], g.rgba[2], g.rgba[3]);
         let physics = match mode {
             ObjectMode::Mocap => String::new(),
             ObjectMode::Free { .. } => {

@@ -28,7 +28,10 @@ mod tests {
         let (lo, hi) = wilson95(10, 10);
         assert!((lo - 0.7225).abs() < 1e-4 && (hi - 1.0).abs() < 1e-12);
         let (lo, hi) = wilson95(190, 200);
-        assert!((lo - 0.9103).abs() < 1e-3 && (hi - 0.9727).abs() < 1e-3, "{lo} {hi}");
+        assert!(
+            (lo - 0.9103).abs() < 1e-3 && (hi - 0.9727).abs() < 1e-3,
+            "{lo} {hi}"
+        );
         assert_eq!(wilson95(0, 0), (0.0, 1.0));
     }
 }

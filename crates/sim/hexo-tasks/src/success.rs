@@ -174,7 +174,12 @@ mod tests {
     }
 
     /// Runs a constant state at 100 Hz for `secs`.
-    fn run(d: &mut PlaceDetector, t0: f64, secs: f64, f: impl Fn(f64) -> PlaceObservation) -> Verdict {
+    fn run(
+        d: &mut PlaceDetector,
+        t0: f64,
+        secs: f64,
+        f: impl Fn(f64) -> PlaceObservation,
+    ) -> Verdict {
         let mut v = d.verdict();
         for k in 0..=(secs * 100.0).round() as i64 {
             v = d.update(&f(t0 + k as f64 * 0.01));
@@ -189,9 +194,15 @@ mod tests {
         let z = tray.floor_z + 0.025;
         let c = tray.center;
         // 0.45 s is not enough…
-        assert_eq!(run(&mut d, 0.0, 0.45, |t| obs(t, [c[0], c[1], z], 0.002, false)), Verdict::Pending);
+        assert_eq!(
+            run(&mut d, 0.0, 0.45, |t| obs(t, [c[0], c[1], z], 0.002, false)),
+            Verdict::Pending
+        );
         // …0.5 s is.
-        assert_eq!(run(&mut d, 0.46, 0.1, |t| obs(t, [c[0], c[1], z], 0.002, false)), Verdict::Success);
+        assert_eq!(
+            run(&mut d, 0.46, 0.1, |t| obs(t, [c[0], c[1], z], 0.002, false)),
+            Verdict::Success
+        );
         assert!((d.decided_at.unwrap() - 0.5).abs() < 0.011);
     }
 
@@ -203,7 +214,15 @@ mod tests {
         let x = tray.center[0] - tray.half[0] - 0.006;
         let z = tray.floor_z + 0.035 + 0.025;
         assert!(!tray.contains(&Point3::new(x, tray.center[1], z)));
-        assert_eq!(run(&mut d, 0.0, 2.0, |t| obs(t, [x, tray.center[1], z], 0.0, false)), Verdict::Pending);
+        assert_eq!(
+            run(&mut d, 0.0, 2.0, |t| obs(
+                t,
+                [x, tray.center[1], z],
+                0.0,
+                false
+            )),
+            Verdict::Pending
+        );
         assert!(!d.ever_placed);
     }
 
@@ -214,12 +233,21 @@ mod tests {
         let c = tray.center;
         // Held still inside the box (just above the floor) but the fingers touch it.
         let p = [c[0], c[1], tray.floor_z + 0.03];
-        assert_eq!(run(&mut d, 0.0, 3.0, |t| obs(t, p, 0.0, true)), Verdict::Pending);
+        assert_eq!(
+            run(&mut d, 0.0, 3.0, |t| obs(t, p, 0.0, true)),
+            Verdict::Pending
+        );
         // Held above the box: not inside either.
         let high = [c[0], c[1], tray.top_z + 0.05];
-        assert_eq!(run(&mut d, 3.0, 3.0, |t| obs(t, high, 0.0, false)), Verdict::Pending);
+        assert_eq!(
+            run(&mut d, 3.0, 3.0, |t| obs(t, high, 0.0, false)),
+            Verdict::Pending
+        );
         // Released: it rests, and then it counts.
-        assert_eq!(run(&mut d, 6.0, 0.6, |t| obs(t, p, 0.0, false)), Verdict::Success);
+        assert_eq!(
+            run(&mut d, 6.0, 0.6, |t| obs(t, p, 0.0, false)),
+            Verdict::Success
+        );
     }
 
     #[test]
@@ -229,10 +257,23 @@ mod tests {
         let c = tray.center;
         let inside = [c[0], c[1], tray.floor_z + 0.025];
         // Still inside for 0.3 s, then it bounces (fast) and lands beside the tray.
-        assert_eq!(run(&mut d, 0.0, 0.3, |t| obs(t, inside, 0.0, false)), Verdict::Pending);
-        assert_eq!(run(&mut d, 0.31, 0.1, |t| obs(t, inside, 0.4, false)), Verdict::Pending);
-        let outside = [c[0] - tray.half[0] - 0.06, c[1], tray.floor_z - 0.008 + 0.025];
-        assert_eq!(run(&mut d, 0.42, 3.0, |t| obs(t, outside, 0.0, false)), Verdict::Pending);
+        assert_eq!(
+            run(&mut d, 0.0, 0.3, |t| obs(t, inside, 0.0, false)),
+            Verdict::Pending
+        );
+        assert_eq!(
+            run(&mut d, 0.31, 0.1, |t| obs(t, inside, 0.4, false)),
+            Verdict::Pending
+        );
+        let outside = [
+            c[0] - tray.half[0] - 0.06,
+            c[1],
+            tray.floor_z - 0.008 + 0.025,
+        ];
+        assert_eq!(
+            run(&mut d, 0.42, 3.0, |t| obs(t, outside, 0.0, false)),
+            Verdict::Pending
+        );
         assert!(d.ever_placed, "it was inside and still for a moment");
     }
 

@@ -9,7 +9,10 @@ fn builtin_descriptions_are_the_files_on_disk_and_cross_check() {
     let lib = Library::builtin().expect("builtin");
     let disk = Library::load_dir(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets"))
         .expect("assets folder");
-    assert_eq!(lib, &disk, "embedded assets differ from the folder: rebuild");
+    assert_eq!(
+        lib, &disk,
+        "embedded assets differ from the folder: rebuild"
+    );
     for name in ["place_toy", "walk_place_toy"] {
         let t = lib.task(name).expect("task");
         assert!(!t.instruction.is_empty());
@@ -18,7 +21,10 @@ fn builtin_descriptions_are_the_files_on_disk_and_cross_check() {
         let [dlo, dhi] = t.spawn.depth;
         assert!(s.front_edge() + dlo > s.table.center[0] - s.table.size[0] / 2.0);
         assert!(dhi < s.table.size[0]);
-        assert!(t.spawn.lateral[0] > s.tray.half[1] + 0.03, "toys must start clear of the tray");
+        assert!(
+            t.spawn.lateral[0] > s.tray.half[1] + 0.03,
+            "toys must start clear of the tray"
+        );
         assert_eq!(lib.object_set(t, ObjectSet::Train).expect("train").len(), 3);
     }
     assert!(lib.task("walk_place_toy").expect("task").walk.is_some());
@@ -29,17 +35,28 @@ fn builtin_descriptions_are_the_files_on_disk_and_cross_check() {
 fn bad_names_list_the_valid_ones() {
     let lib = Library::builtin().expect("builtin");
     let msg = lib.task("place_toys").expect_err("unknown").to_string();
-    assert!(msg.contains("place_toys") && msg.contains("place_toy, walk_place_toy"), "{msg}");
+    assert!(
+        msg.contains("place_toys") && msg.contains("place_toy, walk_place_toy"),
+        "{msg}"
+    );
     let msg = lib.object("toy_cat").expect_err("unknown").to_string();
-    assert!(msg.contains("toy_cube") && msg.contains("toy_duck"), "{msg}");
+    assert!(
+        msg.contains("toy_cube") && msg.contains("toy_duck"),
+        "{msg}"
+    );
     let msg = lib.scene("kitchen").expect_err("unknown").to_string();
     assert!(msg.contains("living_room"), "{msg}");
     let msg = ObjectSet::parse("test").expect_err("unknown").to_string();
     assert!(msg.contains("train, unseen"), "{msg}");
-    let msg = LowerBodyKind::parse("legs").expect_err("unknown").to_string();
+    let msg = LowerBodyKind::parse("legs")
+        .expect_err("unknown")
+        .to_string();
     assert!(msg.contains("kinematic, controller"), "{msg}");
     let task = lib.task("place_toy").expect("task");
-    assert!(matches!(lib.object_set(task, ObjectSet::Unseen), Err(TaskError::EmptySet { .. })));
+    assert!(matches!(
+        lib.object_set(task, ObjectSet::Unseen),
+        Err(TaskError::EmptySet { .. })
+    ));
 }
 
 #[test]
@@ -50,25 +67,48 @@ fn malformed_descriptions_name_the_file() {
         let mut v: Vec<(String, String)> = good
             .objects
             .values()
-            .map(|o| (format!("objects/{}.toml", o.name), toml::to_string(o).expect("toml")))
+            .map(|o| {
+                (
+                    format!("objects/{}.toml", o.name),
+                    toml::to_string(o).expect("toml"),
+                )
+            })
             .collect();
-        v.extend(good.scenes.values().map(|s| (format!("scenes/{}.toml", s.name), toml::to_string(s).expect("toml"))));
+        v.extend(good.scenes.values().map(|s| {
+            (
+                format!("scenes/{}.toml", s.name),
+                toml::to_string(s).expect("toml"),
+            )
+        }));
         v.push((extra.0.to_owned(), extra.1));
         v.into_iter()
     };
     // Round trip through TOML gives the same library.
-    let again = Library::from_texts(files(("tasks/place_toy.toml", task.clone()))).expect("round trip");
-    assert_eq!(again.task("place_toy").expect("task"), good.task("place_toy").expect("task"));
+    let again =
+        Library::from_texts(files(("tasks/place_toy.toml", task.clone()))).expect("round trip");
+    assert_eq!(
+        again.task("place_toy").expect("task"),
+        good.task("place_toy").expect("task")
+    );
     // A typo'd field.
     let bad = task.replace("time_limit_s", "time_limit");
-    let msg = Library::from_texts(files(("tasks/place_toy.toml", bad))).expect_err("bad").to_string();
+    let msg = Library::from_texts(files(("tasks/place_toy.toml", bad)))
+        .expect_err("bad")
+        .to_string();
     assert!(msg.contains("tasks/place_toy.toml"), "{msg}");
     // An unknown object.
     let bad = task.replace("\"toy_duck\"", "\"toy_cat\"");
-    let msg = Library::from_texts(files(("tasks/place_toy.toml", bad))).expect_err("bad").to_string();
-    assert!(msg.contains("toy_cat") && msg.contains("tasks/place_toy.toml"), "{msg}");
+    let msg = Library::from_texts(files(("tasks/place_toy.toml", bad)))
+        .expect_err("bad")
+        .to_string();
+    assert!(
+        msg.contains("toy_cat") && msg.contains("tasks/place_toy.toml"),
+        "{msg}"
+    );
     // A name that is not the file's.
-    let msg = Library::from_texts(files(("tasks/other.toml", task))).expect_err("bad").to_string();
+    let msg = Library::from_texts(files(("tasks/other.toml", task)))
+        .expect_err("bad")
+        .to_string();
     assert!(msg.contains("stem"), "{msg}");
 }
 
@@ -78,8 +118,13 @@ fn episodes_are_drawn_from_their_own_seed() {
     let task = lib.task("walk_place_toy").expect("task");
     let scene = lib.scene(&task.scene).expect("scene");
     let objs = lib.object_set(task, ObjectSet::Train).expect("train");
-    let a: Vec<TaskSample> = (0..50).map(|k| TaskSample::draw(task, scene, &objs, 9, k).0).collect();
-    let b: Vec<TaskSample> = (0..50).rev().map(|k| TaskSample::draw(task, scene, &objs, 9, k).0).collect();
+    let a: Vec<TaskSample> = (0..50)
+        .map(|k| TaskSample::draw(task, scene, &objs, 9, k).0)
+        .collect();
+    let b: Vec<TaskSample> = (0..50)
+        .rev()
+        .map(|k| TaskSample::draw(task, scene, &objs, 9, k).0)
+        .collect();
     assert!(a.iter().eq(b.iter().rev()), "order does not matter");
     assert_ne!(a[0], a[1]);
     assert_ne!(a[0], TaskSample::draw(task, scene, &objs, 10, 0).0);

@@ -318,7 +318,6 @@ fn min_jerk(x: f64) -> f64 {
     x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
 }
 
-
 impl Script {
     /// Builds the script of one episode.
     ///

@@ -11,14 +11,14 @@
 use std::fmt::Write as _;
 
 use hexo_exo::ExoModel;
+use hexo_robot::Side;
+use hexo_sensors::scene::{Primitive, Scene, Shape};
+use hexo_sim::{ObjKind, SimData, SimModel};
 use hexo_tasks::desc::ObjectSet;
 use hexo_tasks::scene::{
     Collide, FLOOR_ASSETS, ObjectMode, geom_xml, object_body_xml, static_primitives,
 };
 use hexo_tasks::{Library, ObjectDesc, SceneDesc};
-use hexo_robot::Side;
-use hexo_sensors::scene::{Primitive, Scene, Shape};
-use hexo_sim::{ObjKind, SimData, SimModel};
 use nalgebra::{Isometry3, UnitQuaternion};
 
 use crate::body::{ArmGeometry, BodyDims, body_assets, body_mjcf, names};

@@ -55,7 +55,8 @@ fn camera_images_are_deterministic_and_not_blank() {
         return;
     }
     let mut rig = hexo_wearer::Rig::new(&world, &cfg).expect("rig");
-    let params = hexo_wearer::EpisodeParams::draw(&cfg, &world.layout, TaskKind::PlaceToy, 3, 0).expect("draw");
+    let params = hexo_wearer::EpisodeParams::draw(&cfg, &world.layout, TaskKind::PlaceToy, 3, 0)
+        .expect("draw");
     let script =
         hexo_wearer::Script::new(params, &cfg, &world.layout, &world.arms).expect("script");
     let (t_grasp, _) = script.grasp_times();

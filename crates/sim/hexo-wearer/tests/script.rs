@@ -40,9 +40,7 @@ fn every_drawn_episode_is_performable_and_ends_with_the_toy_in_the_tray() {
             let side = p.side.side();
             let hand = s.world_from_hand(side, t_attach);
             let g = hand * cfg.body.grasp_point(side);
-            let toy0 = s.state(t_attach - 0.05).toy
-                .translation
-                .vector;
+            let toy0 = s.state(t_attach - 0.05).toy.translation.vector;
             assert!(
                 (g.coords - toy0).norm() < 0.01,
                 "{task:?} {i}: grasp point {g} vs toy {toy0}"
@@ -116,8 +114,7 @@ fn motion_is_smooth_at_the_exoskeleton_rate() {
             let dp =
                 st.world_from_torso.translation.vector - prev.world_from_torso.translation.vector;
             assert!(dp.norm() < 0.015, "{task:?} torso jumped {dp} at {t}");
-            let toy =
-                |x: &hexo_wearer::WearerState| x.toy.translation.vector;
+            let toy = |x: &hexo_wearer::WearerState| x.toy.translation.vector;
             assert!(
                 (toy(&st) - toy(&prev)).norm() < 0.03,
                 "{task:?} toy jumped at {t}"
@@ -179,7 +176,10 @@ fn the_wearer_and_the_robot_draw_the_same_episode() {
             assert_eq!(p.seed, s.seed);
             assert_eq!(p.toy, s.object);
             assert_eq!(p.side.side(), s.side);
-            assert_eq!((p.toy_xy, p.toy_yaw, p.speed), (s.object_xy, s.object_yaw, s.speed));
+            assert_eq!(
+                (p.toy_xy, p.toy_yaw, p.speed),
+                (s.object_xy, s.object_yaw, s.speed)
+            );
             assert_eq!((p.stand, p.stand_yaw), (s.stand, s.stand_yaw));
             assert_eq!(p.walk.map(|w| w.start), s.walk.map(|w| w.start));
         }
