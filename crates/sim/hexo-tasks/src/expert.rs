@@ -9,7 +9,7 @@
 //! pitched 10° down; the toy sits 5 cm in front of the palm, 1.8 cm past the finger roots,
 //! between index and middle finger (grasping.md's C2, re-tuned on the G1, see
 //! [`ExpertConfig::default`]). The hand yaw follows the toy's yaw modulo its grasp symmetry (cube 90°,
-//! duck 180°, cylinder any). Each phase's hand path is a minimum-jerk Cartesian segment solved
+//! cylinder and duck any: the duck is taken straight ahead). Each phase's hand path is a minimum-jerk Cartesian segment solved
 //! by IK at every physics step (warm-started). Human-like timing: every phase lasts
 //! `nominal / tempo` (the episode's drawn tempo), with a random pause of up to 0.15 s after
 //! it and millimetre noise on the grasp point, all from the episode's seed.
@@ -100,7 +100,8 @@ impl Default for ExpertConfig {
             // grasping.md's C2 had the toy at (−0.055, −0.155, −0.015), the palm rolled 45° and
             // the fingers pitched 25°; on the G1 in this scene (hand coming from above, IK
             // with the waist) 40 trials gave 35 % with those, 57 % with these (tuned on seeds 0
-            // and 1: roll 30/20/15/10°, pitch 25/15/10/5°, ±1 cm offsets).
+            // and 1: roll 30/20/15/10°, pitch 25/15/10/5°, ±1 cm offsets); 69.5 % on 200
+            // trials of seed 0 with the duck taken straight ahead.
             object_in_hand: [-0.050, -0.155, -0.015],
             palm_roll: 20f64.to_radians(),
             finger_pitch: 10f64.to_radians(),
