@@ -12,12 +12,12 @@ use std::path::Path;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
+use super::segments::{ArmSample, arm_frames};
 use super::{
     ArmPose, HandPose, HumanFrame, HumanMotion, Skeleton, SkeletonArm, rotation_from_axes,
     shortest_arc,
 };
 use crate::error::MotionError;
-use crate::kin::upper_arm_from_forearm;
 use hexo_core::Time;
 use hexo_robot::Side;
 
@@ -660,6 +660,9 @@ pub fn glob_match(pattern: &str, name: &str) -> bool {
 #[derive(Clone, Debug)]
 struct ArmJoints {
     shoulder: usize,
+    /// The joint whose rotation carries the elbow (the elbow's nearest ancestor not at the
+    /// elbow: the shoulder, or a twist joint at the shoulder).
+    upper_bone: usize,
     elbow: usize,
     wrist: usize,
     /// Joint whose rotation is the hand's.
@@ -794,8 +797,10 @@ impl Bvh {
                     .any(|p| glob_match(p, &self.joints[c].name))
             })
             .and_then(|t| self.first_bone(t, &[]).map(|e| (t, e)));
+        let upper_bone = self.proper_parent(elbow, rest).unwrap_or(shoulder);
         Ok(ArmJoints {
             shoulder,
+            upper_bone,
             elbow,
             wrist,
             hand,
@@ -923,7 +928,7 @@ impl Bvh {
         let mut rest_frames = Vec::new();
         for a in &arms {
             let p = |j: usize| rest[j].translation.vector;
-            let upper = segment_rest(p(a.shoulder), p(a.elbow));
+            let upper = segment_rest(p(a.upper_bone), p(a.elbow));
             // Without a hand bone the hand is taken as aligned with the forearm at rest.
             let hand = match a.hand_end {
                 Some(e) => segment_rest(p(a.hand), self.end_point(e, &rest)),
@@ -953,6 +958,7 @@ impl Bvh {
         let mut positions = Vec::with_capacity(self.frames() * names.len());
         let mut pose = Vec::new();
         let mut frames = Vec::with_capacity(self.frames());
+        let mut samples: [Vec<ArmSample>; 2] = Default::default();
         for f in 0..self.frames() {
             self.global_pose(Some(f), mapping.positions, &mut pose);
             let to_world = |p: Vector3<f64>| Point3::from(world_from_file * p * unit);
@@ -973,15 +979,21 @@ impl Bvh {
             let mut arm_pose = [ArmPose::hanging(0.0); 2];
             for (k, a) in arms.iter().enumerate() {
                 let (upper_rest, hand_rest, rest_gh, finger_rest, thumb_rest) = &rest_frames[k];
-                let torso_from_upper_arm = torso_from_file * pose[a.shoulder].rotation * upper_rest;
-                let torso_from_hand = torso_from_file * pose[a.hand].rotation * hand_rest;
-                // Elbow flexion: the forearm's direction in the upper-arm frame, about its −y.
-                let d = torso_from_upper_arm.inverse()
-                    * (torso_from_file
-                        * (pose[a.wrist].translation.vector - pose[a.elbow].translation.vector));
-                let elbow_flexion = d.x.atan2(-d.z);
-                let torso_from_forearm =
-                    torso_from_upper_arm * upper_arm_from_forearm(elbow_flexion);
+                // The segment frames come from the joint positions (`segments`); the bones'
+                // rotations give the hand and the upper arm's twist where the arm is straight.
+                let at = |j: usize| {
+                    Point3::from(
+                        torso_from_file
+                            * (pose[j].translation.vector - pose[torso].translation.vector),
+                    )
+                };
+                samples[k].push(ArmSample {
+                    shoulder: at(a.shoulder),
+                    elbow: at(a.elbow),
+                    wrist: at(a.wrist),
+                    upper_arm_bone: torso_from_file * pose[a.upper_bone].rotation * upper_rest,
+                    hand: Some(torso_from_file * pose[a.hand].rotation * hand_rest),
+                });
                 let gh = torso_from_file
                     * (pose[a.shoulder].translation.vector - pose[torso].translation.vector)
                     * unit;
@@ -1000,11 +1012,9 @@ impl Bvh {
                     hand.thumb_opposition = c;
                 }
                 arm_pose[k] = ArmPose {
-                    torso_from_upper_arm,
                     gh_offset: gh - rest_gh,
-                    elbow_flexion,
-                    forearm_from_hand: torso_from_forearm.inverse() * torso_from_hand,
                     hand,
+                    ..ArmPose::hanging(0.0)
                 };
             }
             #[allow(clippy::cast_precision_loss)]
@@ -1016,6 +1026,14 @@ impl Bvh {
                 left: arm_pose[0],
                 right: arm_pose[1],
             });
+        }
+        for (k, side) in Side::BOTH.into_iter().enumerate() {
+            for (frame, s) in frames.iter_mut().zip(arm_frames(&samples[k])) {
+                let arm = frame.arm_mut(side);
+                arm.torso_from_upper_arm = s.torso_from_upper_arm;
+                arm.elbow_flexion = s.elbow_flexion;
+                arm.forearm_from_hand = s.forearm_from_hand;
+            }
         }
         let skeleton = Skeleton {
             names,

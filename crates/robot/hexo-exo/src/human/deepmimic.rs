@@ -11,7 +11,9 @@
 //! character's joints have no rest rotation); elbows are 1-DoF angles about the character's +Z,
 //! positive = flexion. The character faces +X with its right side on +Z, arms hanging at rest.
 //! There are no wrists and no fingers: the hand is rigid with the forearm, the shoulder girdle
-//! does not move.
+//! does not move. The arm segments come from the character's joint positions by the rule every
+//! import uses ([`super::segments`]); for this hinge elbow that is the file's own shoulder
+//! rotation and elbow angle, except that a hyperextended elbow stays a negative flexion.
 
 use std::path::Path;
 
@@ -19,9 +21,11 @@ use nalgebra::{
     Isometry3, Matrix3, Point3, Quaternion, Rotation3, Translation3, UnitQuaternion, Vector3,
 };
 
-use super::{ArmPose, HandPose, HumanFrame, HumanMotion, Skeleton, SkeletonArm};
+use super::segments::{ArmSample, arm_frames};
+use super::{ArmPose, HumanFrame, HumanMotion, Skeleton, SkeletonArm};
 use crate::error::MotionError;
 use hexo_core::Time;
+use hexo_robot::Side;
 
 /// Numbers per frame.
 pub const FRAME_LEN: usize = 44;
@@ -140,8 +144,10 @@ impl DeepMimic {
             UnitQuaternion::from_quaternion(Quaternion::new(f[at], f[at + 1], f[at + 2], f[at + 3]))
         };
         let times = self.times();
+        let skeleton = self.skeleton();
         let mut frames = Vec::with_capacity(self.frames.len());
-        for (f, t) in self.frames.iter().zip(times) {
+        let mut samples: [Vec<ArmSample>; 2] = Default::default();
+        for (i, (f, t)) in self.frames.iter().zip(times).enumerate() {
             let root = quat(f, 4);
             let chest = quat(f, 8);
             let dm_world_from_torso = root * chest * c;
@@ -150,22 +156,34 @@ impl DeepMimic {
                 Vector3::new(f[1], f[2], f[3]) + root * Vector3::new(0.0, 0.236_151, 0.0);
             let world_from_torso =
                 Isometry3::from_parts(Translation3::from(ci * chest_pos), ci * dm_world_from_torso);
-            let arm = |shoulder: usize, elbow: usize| ArmPose {
-                torso_from_upper_arm: ci * quat(f, shoulder) * c,
-                gh_offset: Vector3::zeros(),
-                elbow_flexion: f[elbow],
-                forearm_from_hand: UnitQuaternion::identity(),
-                hand: HandPose::default(),
-            };
+            // The segment frames from the joint positions (`segments`), the shoulder's rotation
+            // giving the twist where the arm is straight; the hand is rigid with the forearm.
+            let torso_from_world = world_from_torso.inverse();
+            for (k, (side, shoulder)) in [(Side::Left, 39), (Side::Right, 25)].into_iter().enumerate() {
+                let [s, e, w] = skeleton.arm_points(i, side);
+                samples[k].push(ArmSample {
+                    shoulder: torso_from_world * s,
+                    elbow: torso_from_world * e,
+                    wrist: torso_from_world * w,
+                    upper_arm_bone: ci * quat(f, shoulder) * c,
+                    hand: None,
+                });
+            }
             frames.push(HumanFrame {
                 stamp: Time::from_secs_f64(t),
                 world_from_torso,
                 pelvis_from_torso: Some(ci * chest * c),
-                left: arm(39, 43),
-                right: arm(25, 29),
+                left: ArmPose::hanging(0.0),
+                right: ArmPose::hanging(0.0),
             });
         }
-        let skeleton = self.skeleton();
+        for (k, side) in Side::BOTH.into_iter().enumerate() {
+            for (frame, s) in frames.iter_mut().zip(arm_frames(&samples[k])) {
+                let arm = frame.arm_mut(side);
+                arm.torso_from_upper_arm = s.torso_from_upper_arm;
+                arm.elbow_flexion = s.elbow_flexion;
+            }
+        }
         HumanMotion::new(self.origin.clone(), frames, false, false)?.with_skeleton(skeleton)
     }
 

@@ -13,13 +13,18 @@
 //!   elbow flexion about the upper arm's −y); pronation belongs to `forearm_from_hand`, like the
 //!   exoskeleton's forearm link and the G1's wrist roll.
 //!
-//! A mocap skeleton's rest pose is mapped onto the reference pose by the shortest rotation taking
-//! the reference bone direction (−z) onto the rest bone direction: a T-pose is read as pure
-//! abduction (palms down), an arms-down rest as the reference pose itself. A rest pose with
-//! twisted forearms (palms forward) would show up as a constant pronation offset.
+//! A mocap skeleton's segment frames come from its joint positions, by one rule for every
+//! import ([`segments`]): the upper arm's axis is shoulder → elbow and its twist the arm plane's
+//! where the elbow is bent (the source bone's own twist, re-aligned, where it is straight), the
+//! forearm is exactly elbow → wrist, and the hand is the source's hand rotation relative to that
+//! forearm. So neither the rest pose nor the bone-axis convention of a file changes the arm. The
+//! hand's rest orientation is the shortest rotation from the reference hand (−z) onto the rest
+//! hand bone: a T-pose hand is read as palm down, an arms-down rest as the reference pose; a
+//! rest pose with palms forward would show up as a constant pronation offset.
 
 pub mod bvh;
 pub mod deepmimic;
+pub mod segments;
 pub mod skeleton;
 pub mod synthetic;
 
@@ -374,16 +379,20 @@ fn lerp_arm(a: &ArmPose, b: &ArmPose, s: f64) -> ArmPose {
 }
 
 /// The shortest rotation taking unit vector `from` onto unit vector `to` (for anti-parallel
-/// vectors: a half turn about an axis perpendicular to `from`, preferring x).
+/// vectors: a half turn about an axis perpendicular to `from`, preferring x). Computed as the
+/// normalised `(1 + from·to, from × to)`, accurate to rounding also for nearly parallel vectors.
 #[must_use]
 pub fn shortest_arc(from: &Vector3<f64>, to: &Vector3<f64>) -> UnitQuaternion<f64> {
-    UnitQuaternion::rotation_between(from, to).unwrap_or_else(|| {
-        let mut axis = from.cross(&Vector3::x());
-        if axis.norm() < 1e-6 {
-            axis = from.cross(&Vector3::y());
-        }
-        UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), std::f64::consts::PI)
-    })
+    let d = from.dot(to);
+    if d > -1.0 + 1e-12 {
+        let c = from.cross(to);
+        return UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(1.0 + d, c.x, c.y, c.z));
+    }
+    let mut axis = from.cross(&Vector3::x());
+    if axis.norm() < 1e-6 {
+        axis = from.cross(&Vector3::y());
+    }
+    UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), std::f64::consts::PI)
 }
 
 /// The rotation whose columns are the given (orthonormal) axes.
