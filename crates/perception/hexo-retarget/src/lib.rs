@@ -29,6 +29,7 @@
 pub mod cartesian;
 pub mod compare;
 pub mod error;
+pub mod fidelity;
 pub mod filter;
 pub mod g1_arm;
 pub mod hand;
@@ -40,6 +41,7 @@ pub mod trajectory;
 pub use cartesian::{CartesianArmIk, CartesianConfig};
 pub use compare::{ElbowComparison, ErrorStats};
 pub use error::RetargetError;
+pub use fidelity::{ArmDirections, G1ArmAxes, SourceComparison, SourceErrors};
 pub use filter::{JointFilter, JointSet, LimitConfig, Smoothing};
 pub use g1_arm::{ArmGeometry, ArmSegments, ArmSolver, G1ArmIk};
 pub use offline::{MotionRetargeter, OfflineConfig, OfflineFrame};
