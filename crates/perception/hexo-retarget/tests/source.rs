@@ -120,3 +120,22 @@ fn the_written_g1_arm_follows_the_deepmimic_clips() {
         );
     }
 }
+
+#[test]
+fn debug_spikes() {
+    let Some((k, kin)) = g1() else { return };
+    let Some(dir) = mocap_dir() else { return };
+    for clip in ["cmu131/131_01.bvh", "cmu131/131_02.bvh"] {
+        let m = Bvh::load(&dir.join(clip)).expect("bvh").to_human(&BvhMapping::default()).expect("map");
+        let out = retarget(&m, &k);
+        let e = errors(&m, &out, &kin);
+        for (i, o) in out.iter().enumerate() {
+            if e.upper_arm_deg[i][1] > 0.5 || e.forearm_deg[i][1] > 0.5 {
+                let d = &o.diagnostics;
+                let lim: Vec<&str> = (0..41).filter(|j| d.at_limit.contains(*j)).map(|j| if j < 29 { hexo_robot::BODY_JOINTS[j].name } else { "hand" }).collect();
+                let rl: Vec<usize> = (0..41).filter(|j| d.rate_limited.contains(*j)).collect();
+                eprintln!("{clip} {i}: up {:.2} fa {:.2} sh_res {:.3} wr_res {:.3} lim {lim:?} rate {rl:?} q {:?}", e.upper_arm_deg[i][1], e.forearm_deg[i][1], d.shoulder_residual[1], d.wrist_residual[1], &o.targets.body[22..29]);
+            }
+        }
+    }
+}

@@ -294,8 +294,291 @@ pub fn reach_and_grasp(
     })
 }
 
+// ---------------------------------------------------------------------------------------------
+// Synthetic BVH skeletons: a known motion written through a chosen rest pose, bone layout and
+// Euler order, to check that the import recovers the arm whatever the file's conventions.
+// ---------------------------------------------------------------------------------------------
+
+/// The conventions of a synthetic BVH skeleton ([`posed_bvh`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BvhLayout {
+    /// The rest pose's torso (x forward, y left, z up) in file coordinates: upright Y-up for
+    /// most files; lying or turned for LAFAN1-style rests.
+    pub file_from_torso_rest: UnitQuaternion<f64>,
+    /// The left arm's rest bone directions (upper arm, forearm, hand) in the rest torso frame:
+    /// a T-pose `[y, y, y]`, arms down `[−z, −z, −z]`, … (the right arm mirrors them).
+    pub arm_rest: [Vector3<f64>; 3],
+    /// Roll of the upper-arm and forearm joint frames about their bones, rad: how the file's
+    /// bone axes are turned (a different humeral twist convention).
+    pub bone_roll: [f64; 2],
+    /// Rotation channels, in the order listed on every `CHANNELS` line.
+    pub order: [super::bvh::Channel; 3],
+}
+
+impl BvhLayout {
+    /// Layouts in use: a CMU-like T-pose (Z-Y-X channels), an A-pose (Z-X-Y, bones rolled), arms
+    /// down (X-Y-Z, rolled), a LAFAN1-like rest lying on its back with every arm bone along the
+    /// file's x (Z-Y-X, rolled), and a skewed rest with arbitrary bone directions (Y-Z-X).
+    #[must_use]
+    pub fn examples() -> Vec<(&'static str, Self)> {
+        use super::bvh::Channel::{XRotation as X, YRotation as Y, ZRotation as Z};
+        let stand = super::rotation_from_axes(&Vector3::z(), &Vector3::x(), &Vector3::y());
+        let lying = stand * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -PI / 2.0);
+        let n = |x: f64, y: f64, z: f64| Vector3::new(x, y, z).normalize();
+        let lafan = lying.inverse() * Vector3::x();
+        vec![
+            (
+                "T-pose",
+                Self {
+                    file_from_torso_rest: stand,
+                    arm_rest: [Vector3::y(); 3],
+                    bone_roll: [0.0, 0.0],
+                    order: [Z, Y, X],
+                },
+            ),
+            (
+                "A-pose",
+                Self {
+                    file_from_torso_rest: stand,
+                    arm_rest: [n(0.0, 1.0, -1.0), n(0.2, 1.0, -1.0), n(0.0, 1.0, -1.2)],
+                    bone_roll: [0.4, -0.9],
+                    order: [Z, X, Y],
+                },
+            ),
+            (
+                "arms down",
+                Self {
+                    file_from_torso_rest: stand,
+                    arm_rest: [-Vector3::z(); 3],
+                    bone_roll: [1.3, 2.1],
+                    order: [X, Y, Z],
+                },
+            ),
+            (
+                "LAFAN1-like",
+                Self {
+                    file_from_torso_rest: lying,
+                    arm_rest: [lafan; 3],
+                    bone_roll: [-2.6, 0.8],
+                    order: [Z, Y, X],
+                },
+            ),
+            (
+                "skewed",
+                Self {
+                    file_from_torso_rest: stand
+                        * UnitQuaternion::from_euler_angles(0.3, -0.5, 2.0),
+                    arm_rest: [n(0.5, 0.3, 0.8), n(-0.7, 0.2, 0.1), n(0.1, -0.9, 0.4)],
+                    bone_roll: [3.0, -1.7],
+                    order: [Y, Z, X],
+                },
+            ),
+        ]
+    }
+}
+
+/// The Euler angles (degrees, in `order`'s order) of `r = R_a(α) · R_b(β) · R_c(γ)`.
+#[must_use]
+pub fn euler_angles(order: [super::bvh::Channel; 3], r: &UnitQuaternion<f64>) -> [f64; 3] {
+    use super::bvh::Channel as C;
+    let axis = |c: C| match c {
+        C::XRotation | C::XPosition => 0,
+        C::YRotation | C::YPosition => 1,
+        C::ZRotation | C::ZPosition => 2,
+    };
+    let (a, b, c) = (axis(order[0]), axis(order[1]), axis(order[2]));
+    // +1 for an even permutation of (x, y, z).
+    let e = if (b + 3 - a) % 3 == 1 { 1.0 } else { -1.0 };
+    let m = r.to_rotation_matrix();
+    let m = m.matrix();
+    let beta = (e * m[(a, c)]).clamp(-1.0, 1.0).asin();
+    let alpha = (-e * m[(b, c)]).atan2(m[(c, c)]);
+    let gamma = (-e * m[(a, b)]).atan2(m[(a, a)]);
+    [alpha, beta, gamma].map(f64::to_degrees)
+}
+
+/// A BVH file (cm, Y-up world) whose skeleton performs `frames` (torso pose and both arms in
+/// the conventions of [`super`]) through `layout`'s rest pose, bone layout and channel order;
+/// `frame_time` seconds apart. Joints: `Hips` (root) → `Spine` → `Chest` (the torso) → `Neck`,
+/// `LeftShoulder` (collar) → `LeftArm` → `LeftForeArm` → `LeftHand`, the same on the right, and
+/// legs; no fingers. The hands keep the importer's hand rest convention (see [`super`]), so the
+/// imported hands are the given ones.
+#[must_use]
+pub fn posed_bvh(layout: &BvhLayout, frames: &[HumanFrame], frame_time: f64) -> super::bvh::Bvh {
+    use super::bvh::{Bvh, BvhJoint, Channel};
+    use super::shortest_arc;
+    let q = layout.file_from_torso_rest;
+    let mirror = |v: Vector3<f64>, side: Side| match side {
+        Side::Left => v,
+        Side::Right => Vector3::new(v.x, -v.y, v.z),
+    };
+    // (name, parent, offset in the rest torso frame, cm)
+    let mut spec: Vec<(String, Option<usize>, Vector3<f64>)> = vec![
+        ("Hips".into(), None, Vector3::zeros()),
+        ("Spine".into(), Some(0), Vector3::new(0.0, 0.0, 20.0)),
+        ("Chest".into(), Some(1), Vector3::new(0.0, 0.0, 25.0)),
+        ("Neck".into(), Some(2), Vector3::new(0.0, 0.0, 15.0)),
+    ];
+    let lengths = [28.0, 25.0];
+    for side in Side::BOTH {
+        let n = if side == Side::Left { "Left" } else { "Right" };
+        let b = spec.len();
+        spec.push((format!("{n}Shoulder"), Some(2), mirror(Vector3::new(0.0, 4.0, 12.0), side)));
+        spec.push((format!("{n}Arm"), Some(b), mirror(Vector3::new(0.0, 12.0, 0.0), side)));
+        let up = mirror(layout.arm_rest[0].normalize(), side) * lengths[0];
+        spec.push((format!("{n}ForeArm"), Some(b + 1), up));
+        let fore = mirror(layout.arm_rest[1].normalize(), side) * lengths[1];
+        spec.push((format!("{n}Hand"), Some(b + 2), fore));
+    }
+    for side in Side::BOTH {
+        let n = if side == Side::Left { "Left" } else { "Right" };
+        let b = spec.len();
+        spec.push((format!("{n}UpLeg"), Some(0), mirror(Vector3::new(0.0, 9.0, -5.0), side)));
+        spec.push((format!("{n}Leg"), Some(b), Vector3::new(0.0, 0.0, -45.0)));
+        spec.push((format!("{n}Foot"), Some(b + 1), Vector3::new(0.0, 0.0, -42.0)));
+    }
+    let mut joints = Vec::with_capacity(spec.len());
+    let mut num_channels = 0;
+    for (j, (name, parent, offset)) in spec.iter().enumerate() {
+        let mut channels = Vec::new();
+        if parent.is_none() {
+            channels.extend([Channel::XPosition, Channel::YPosition, Channel::ZPosition]);
+        }
+        channels.extend(layout.order);
+        let end_site = match name.as_str() {
+            "Neck" => Some(Vector3::new(0.0, 0.0, 20.0)),
+            "LeftHand" => Some(layout.arm_rest[2].normalize() * 15.0),
+            "RightHand" => Some(mirror(layout.arm_rest[2].normalize(), Side::Right) * 15.0),
+            n if n.ends_with("Foot") => Some(Vector3::new(8.0, 0.0, -5.0)),
+            _ => None,
+        };
+        joints.push(BvhJoint {
+            name: name.clone(),
+            parent: *parent,
+            offset: q * offset,
+            first_channel: num_channels,
+            end_site: end_site.map(|s| q * s),
+            line: j + 2,
+            channels,
+        });
+        num_channels = joints[j].first_channel + joints[j].channels.len();
+    }
+    // The file's standing torso: forward → file +z, left → file +x, up → file +y.
+    let stand = super::rotation_from_axes(&Vector3::z(), &Vector3::x(), &Vector3::y());
+    // Each arm segment's rest frame in the rest torso frame: −z along the rest bone, rolled.
+    let rest_frame = |dir: Vector3<f64>, roll: f64| {
+        shortest_arc(&-Vector3::z(), &dir.normalize())
+            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll)
+    };
+    let mut values = Vec::with_capacity(frames.len() * num_channels);
+    let mut global = vec![UnitQuaternion::identity(); joints.len()];
+    for f in frames {
+        let file_from_torso = stand * f.world_from_torso.rotation;
+        let g_torso = file_from_torso * q.inverse();
+        for (j, (name, parent, _)) in spec.iter().enumerate() {
+            let side = if name.starts_with("Left") {
+                Side::Left
+            } else {
+                Side::Right
+            };
+            let arm = f.arm(side);
+            let segment = |seg: UnitQuaternion<f64>, k: usize, roll: f64| {
+                let rest = rest_frame(mirror(layout.arm_rest[k], side), roll);
+                file_from_torso * seg * rest.inverse() * q.inverse()
+            };
+            global[j] = match name.trim_start_matches("Left").trim_start_matches("Right") {
+                "Arm" => segment(arm.torso_from_upper_arm, 0, layout.bone_roll[0]),
+                "ForeArm" => segment(arm.torso_from_forearm(), 1, layout.bone_roll[1]),
+                "Hand" => segment(arm.torso_from_hand(), 2, 0.0),
+                _ => g_torso,
+            };
+            let local = parent.map_or(global[j], |p| global[p].inverse() * global[j]);
+            if parent.is_none() {
+                let t = stand * f.world_from_torso.translation.vector * 100.0;
+                values.extend([t.x, t.y - 45.0, t.z]);
+            }
+            values.extend(euler_angles(layout.order, &local));
+        }
+    }
+    Bvh {
+        origin: "synthetic.bvh".into(),
+        joints,
+        frame_time,
+        num_channels,
+        values,
+    }
+}
+
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn euler_angles_invert_every_channel_order() {
+        use crate::human::bvh::Channel::{XRotation as X, YRotation as Y, ZRotation as Z};
+        let unit = |c| match c {
+            X => Vector3::x_axis(),
+            Y => Vector3::y_axis(),
+            _ => Vector3::z_axis(),
+        };
+        for order in [[X, Y, Z], [X, Z, Y], [Y, X, Z], [Y, Z, X], [Z, X, Y], [Z, Y, X]] {
+            for k in 0..50 {
+                let x = f64::from(k);
+                let r = UnitQuaternion::from_euler_angles(x.sin() * 3.0, (0.7 * x).cos(), 0.3 * x);
+                let a = euler_angles(order, &r);
+                let back = (0..3).fold(UnitQuaternion::identity(), |acc, i| {
+                    acc * UnitQuaternion::from_axis_angle(&unit(order[i]), a[i].to_radians())
+                });
+                assert!(back.angle_to(&r) < 1e-9, "{order:?}");
+            }
+        }
+    }
+
+    /// Known arm poses written through every example layout come back as they were: the upper
+    /// arm (axis and twist), the elbow, the hand; whatever the rest pose, bone roll and order.
+    #[test]
+    fn synthetic_skeletons_import_as_the_poses_they_were_written_from() {
+        use crate::human::bvh::BvhMapping;
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        let ranges = AngleRanges {
+            elbow: (0.25, 2.0),
+            ..AngleRanges::default()
+        };
+        let frames: Vec<HumanFrame> = (0..60)
+            .map(|k| HumanFrame {
+                stamp: Time::from_secs_f64(f64::from(k) * 0.01),
+                world_from_torso: Isometry3::from_parts(
+                    Translation3::new(0.1, 0.2, 1.3),
+                    UnitQuaternion::from_euler_angles(0.1, 0.2, 0.5 * f64::from(k)),
+                ),
+                pelvis_from_torso: None,
+                left: random_angles(&mut rng, &ranges).pose(Side::Left, HandPose::default()),
+                right: random_angles(&mut rng, &ranges).pose(Side::Right, HandPose::default()),
+            })
+            .collect();
+        for (name, layout) in BvhLayout::examples() {
+            let bvh = posed_bvh(&layout, &frames, 0.01);
+            let m = bvh.to_human(&BvhMapping::default()).expect(name);
+            for (f, g) in frames.iter().zip(&m.frames) {
+                for side in Side::BOTH {
+                    let (want, got) = (f.arm(side), g.arm(side));
+                    let e = [
+                        want.torso_from_upper_arm.angle_to(&got.torso_from_upper_arm),
+                        (want.elbow_flexion - got.elbow_flexion).abs(),
+                        want.torso_from_hand().angle_to(&got.torso_from_hand()),
+                    ];
+                    assert!(e.iter().all(|e| *e < 1e-6), "{name} {side:?}: {e:?}");
+                }
+                // The trunk is the given one, up to the file's world convention (a yaw).
+                let tilt = |r: &UnitQuaternion<f64>| (r * Vector3::z()).z;
+                assert!(
+                    (tilt(&f.world_from_torso.rotation) - tilt(&g.world_from_torso.rotation))
+                        .abs()
+                        < 1e-6,
+                    "{name}"
+                );
+            }
+        }
+    }
     use super::*;
 
     #[test]
