@@ -8,8 +8,13 @@
 use std::path::PathBuf;
 
 use hexo_exo::human::bvh::{Bvh, BvhMapping};
+use hexo_core::Time;
 use hexo_exo::human::deepmimic::DeepMimic;
-use hexo_exo::{ExoModel, HumanMotion};
+use hexo_exo::human::synthetic::{AngleRanges, BvhLayout, posed_bvh, random_angles};
+use hexo_exo::{ExoModel, HandPose, HumanFrame, HumanMotion};
+use nalgebra::{Isometry3, UnitQuaternion};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use hexo_retarget::{
     G1ArmIk, MotionRetargeter, OfflineConfig, OfflineFrame, SourceComparison, SourceErrors,
 };
@@ -121,21 +126,53 @@ fn the_written_g1_arm_follows_the_deepmimic_clips() {
     }
 }
 
+
+/// Known arm poses (random, within the G1's range, elbow bent 15°–115°) written as BVH through
+/// every example rest pose, bone layout and channel order (`BvhLayout::examples`), each held
+/// 0.5 s; on the last frame of each hold the written G1 forearm (wrist-roll axis) is within
+/// 0.5° of the file's elbow → wrist, the upper arm too, and the fitted torso rotation is ≈ 0.
 #[test]
-fn debug_spikes() {
+fn synthetic_skeletons_in_any_convention_give_the_g1_forearm_within_half_a_degree() {
     let Some((k, kin)) = g1() else { return };
-    let Some(dir) = mocap_dir() else { return };
-    for clip in ["cmu131/131_01.bvh", "cmu131/131_02.bvh"] {
-        let m = Bvh::load(&dir.join(clip)).expect("bvh").to_human(&BvhMapping::default()).expect("map");
-        let out = retarget(&m, &k);
-        let e = errors(&m, &out, &kin);
-        for (i, o) in out.iter().enumerate() {
-            if e.upper_arm_deg[i][1] > 0.5 || e.forearm_deg[i][1] > 0.5 {
-                let d = &o.diagnostics;
-                let lim: Vec<&str> = (0..41).filter(|j| d.at_limit.contains(*j)).map(|j| if j < 29 { hexo_robot::BODY_JOINTS[j].name } else { "hand" }).collect();
-                let rl: Vec<usize> = (0..41).filter(|j| d.rate_limited.contains(*j)).collect();
-                eprintln!("{clip} {i}: up {:.2} fa {:.2} sh_res {:.3} wr_res {:.3} lim {lim:?} rate {rl:?} q {:?}", e.upper_arm_deg[i][1], e.forearm_deg[i][1], d.shoulder_residual[1], d.wrist_residual[1], &o.targets.body[22..29]);
-            }
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    let ranges = AngleRanges {
+        elbow: (0.25, 2.0),
+        ..AngleRanges::default()
+    };
+    let (poses, hold) = (40, 50);
+    let mut frames = Vec::with_capacity(poses * hold);
+    for p in 0..poses {
+        let (l, r) = (random_angles(&mut rng, &ranges), random_angles(&mut rng, &ranges));
+        for _ in 0..hold {
+            #[allow(clippy::cast_possible_wrap)]
+            let stamp = Time(10_000_000 * frames.len() as i64);
+            frames.push(HumanFrame {
+                stamp,
+                world_from_torso: Isometry3::from_parts(
+                    nalgebra::Translation3::new(0.0, 0.0, 1.3),
+                    UnitQuaternion::from_euler_angles(0.0, 0.1, 0.3 * f64::from(p as u32)),
+                ),
+                pelvis_from_torso: None,
+                left: l.pose(Side::Left, HandPose::default()),
+                right: r.pose(Side::Right, HandPose::default()),
+            });
         }
+    }
+    for (name, layout) in BvhLayout::examples() {
+        let m = posed_bvh(&layout, &frames, 0.01)
+            .to_human(&BvhMapping::default())
+            .expect(name);
+        let e = errors(&m, &retarget(&m, &k), &kin);
+        let (mut up, mut fore) = (0.0_f64, 0.0_f64);
+        for p in 0..poses {
+            let i = (p + 1) * hold - 1;
+            up = up.max(e.upper_arm_deg[i][0]).max(e.upper_arm_deg[i][1]);
+            fore = fore.max(e.forearm_deg[i][0]).max(e.forearm_deg[i][1]);
+        }
+        let fit = e.source_from_g1.angle().to_degrees();
+        eprintln!(
+            "{name}: {poses} held poses, worst upper arm {up:.3}°, forearm {fore:.3}°; fitted torso rotation {fit:.3}°"
+        );
+        assert!(up <= 0.5 && fore <= 0.5 && fit <= 0.5, "{name}");
     }
 }

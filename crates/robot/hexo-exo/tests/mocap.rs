@@ -190,3 +190,53 @@ fn deepmimic_clips_parse_map_and_drive_the_exo() {
         }
     }
 }
+
+/// The twist part (about the segment's own z) of the relative rotation `r`, rad in [0, π].
+fn twist_about_z(r: &nalgebra::UnitQuaternion<f64>) -> f64 {
+    (2.0 * r.k.atan2(r.w)).abs().min(std::f64::consts::TAU - (2.0 * r.k.atan2(r.w)).abs())
+}
+
+/// Continuity on the real clips: the upper arm's twist never jumps from one frame to the next
+/// by more than the source's own upper-arm bone twists in its largest step (+1°), and no frame
+/// turns the upper arm by more than the bone's largest step plus what the forearm moved.
+#[test]
+fn the_upper_arm_twist_is_as_continuous_as_the_mocap() {
+    let Some(dir) = mocap_dir() else { return };
+    for name in ["131_01", "131_02", "131_03"] {
+        let bvh = Bvh::load(&dir.join("cmu131").join(format!("{name}.bvh"))).expect("parse");
+        let m = bvh.to_human(&BvhMapping::default()).expect("map");
+        let s = m.skeleton.as_ref().expect("skeleton");
+        let mut pose = Vec::new();
+        let mut bones = Vec::new();
+        for f in 0..bvh.frames() {
+            bvh.global_pose(Some(f), Default::default(), &mut pose);
+            // The upper-arm bones' rotations relative to the torso (`Chest2`, the shoulders'
+            // common ancestor).
+            let torso = bvh.joint_index("Chest2").expect("CMU torso");
+            bones.push(
+                [s.arms[0].shoulder, s.arms[1].shoulder].map(|j| pose[torso].rotation.inverse() * pose[j].rotation),
+            );
+        }
+        for k in 0..2 {
+            let (mut ours, mut own, mut worst_excess) = (0.0_f64, 0.0_f64, 0.0_f64);
+            for i in 1..m.frames.len() {
+                let arm = |i: usize| if k == 0 { &m.frames[i].left } else { &m.frames[i].right };
+                let step = arm(i - 1).torso_from_upper_arm.inverse() * arm(i).torso_from_upper_arm;
+                let bone = bones[i - 1][k].inverse() * bones[i][k];
+                let fore = (arm(i - 1).torso_from_forearm() * -nalgebra::Vector3::z())
+                    .angle(&(arm(i).torso_from_forearm() * -nalgebra::Vector3::z()));
+                ours = ours.max(twist_about_z(&step));
+                own = own.max(bone.angle());
+                worst_excess = worst_excess.max(step.angle() - bone.angle() - fore);
+            }
+            eprintln!(
+                "{name} arm {k}: largest twist step {:.2}°, largest bone step {:.2}°, worst step beyond bone + forearm {:.2}°",
+                ours.to_degrees(),
+                own.to_degrees(),
+                worst_excess.to_degrees()
+            );
+            assert!(ours <= own + 1f64.to_radians(), "{name} arm {k}");
+            assert!(worst_excess < 1f64.to_radians(), "{name} arm {k}");
+        }
+    }
+}
