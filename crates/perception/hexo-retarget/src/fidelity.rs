@@ -16,6 +16,9 @@
 //! constant rotation between them is fitted on the upper arms of both sides over the whole
 //! motion (least squares, Wahba/Kabsch) and removed; the errors are the angles left. The elbow
 //! angle (between upper arm and forearm) needs no frame and is compared as it is.
+//!
+//! Where the G1 does not follow (its joint limits, the velocity limit, a residual of its IK),
+//! [`unreachable`] lists each such arm and frame with the limited joints and the error left.
 
 use hexo_exo::Skeleton;
 use hexo_kin::{JointId, KinData, forward_kinematics};
@@ -24,6 +27,7 @@ use nalgebra::{Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 use crate::compare::ErrorStats;
 use crate::error::RetargetError;
+use crate::targets::FrameDiagnostics;
 
 /// Unit directions of one arm's segments in a torso frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -309,6 +313,154 @@ impl SourceComparison {
         }
         out
     }
+}
+
+/// One arm in one frame where the written G1 arm is off the source (see [`unreachable`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unreachable {
+    /// Frame index.
+    pub index: usize,
+    /// Time of the frame, s.
+    pub t: f64,
+    /// The arm.
+    pub side: Side,
+    /// Its joints held at a position limit (robot description names).
+    pub limited: Vec<&'static str>,
+    /// Its joints slowed by the velocity limit.
+    pub rate_limited: Vec<&'static str>,
+    /// Error left: upper-arm direction, degrees.
+    pub upper_arm_deg: f64,
+    /// Error left: forearm direction, degrees.
+    pub forearm_deg: f64,
+    /// Error left: elbow angle, degrees.
+    pub elbow_deg: f64,
+    /// Shoulder IK residual, degrees.
+    pub shoulder_residual_deg: f64,
+    /// Wrist IK residual (hand orientation), degrees.
+    pub wrist_residual_deg: f64,
+    /// Requested elbow beyond its limit, degrees.
+    pub elbow_residual_deg: f64,
+}
+
+impl Unreachable {
+    /// Column names of [`Unreachable::csv_row`].
+    pub const CSV_HEADER: &'static str = "frame,t,side,upper_arm_deg,forearm_deg,elbow_angle_deg,shoulder_residual_deg,wrist_residual_deg,elbow_residual_deg,limited,rate_limited";
+
+    /// One CSV row (joint lists separated by `|`).
+    #[must_use]
+    pub fn csv_row(&self) -> String {
+        format!(
+            "{},{:.4},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{}",
+            self.index,
+            self.t,
+            self.side.name(),
+            self.upper_arm_deg,
+            self.forearm_deg,
+            self.elbow_deg,
+            self.shoulder_residual_deg,
+            self.wrist_residual_deg,
+            self.elbow_residual_deg,
+            self.limited.join("|"),
+            self.rate_limited.join("|")
+        )
+    }
+}
+
+/// Every arm and frame whose written G1 arm is off the source by more than `tolerance_deg`
+/// (upper arm, forearm or elbow angle against the source's joints; or a shoulder, wrist or elbow
+/// residual against the retargeter's own targets), with the arm's joints at a position limit or
+/// slowed by the velocity limit: what the G1 could not reach, frame by frame. `diagnostics`
+/// are the retargeter's, one per frame of `errors`.
+#[must_use]
+pub fn unreachable(
+    diagnostics: &[FrameDiagnostics],
+    errors: &SourceErrors,
+    tolerance_deg: f64,
+) -> Vec<Unreachable> {
+    use hexo_robot::joints::arm_indices;
+    let names = hexo_robot::joints::active_joint_names();
+    let mut out = Vec::new();
+    for (i, d) in diagnostics.iter().enumerate().take(errors.upper_arm_deg.len()) {
+        for (k, side) in Side::BOTH.into_iter().enumerate() {
+            let u = Unreachable {
+                index: i,
+                t: d.stamp.as_secs_f64(),
+                side,
+                limited: arm_indices(side)
+                    .into_iter()
+                    .filter(|j| d.at_limit.contains(*j))
+                    .map(|j| names[j])
+                    .collect(),
+                rate_limited: arm_indices(side)
+                    .into_iter()
+                    .filter(|j| d.rate_limited.contains(*j))
+                    .map(|j| names[j])
+                    .collect(),
+                upper_arm_deg: errors.upper_arm_deg[i][k],
+                forearm_deg: errors.forearm_deg[i][k],
+                elbow_deg: errors.elbow_deg[i][k],
+                shoulder_residual_deg: d.shoulder_residual[k].to_degrees(),
+                wrist_residual_deg: d.wrist_residual[k].to_degrees(),
+                elbow_residual_deg: d.elbow_residual[k].to_degrees(),
+            };
+            let worst = [
+                u.upper_arm_deg,
+                u.forearm_deg,
+                u.elbow_deg,
+                u.shoulder_residual_deg,
+                u.wrist_residual_deg,
+                u.elbow_residual_deg,
+            ]
+            .into_iter()
+            .fold(0.0, f64::max);
+            if worst > tolerance_deg {
+                out.push(u);
+            }
+        }
+    }
+    out
+}
+
+/// A one-line summary of [`unreachable`]'s list: how many frames per arm, the joints most often
+/// at a limit and velocity-limited, and the worst error left.
+#[must_use]
+pub fn unreachable_summary(list: &[Unreachable], frames: usize) -> String {
+    if list.is_empty() {
+        return format!("none of {frames} frames");
+    }
+    let count = |side: Side| list.iter().filter(|u| u.side == side).count();
+    let tally = |joints: &dyn Fn(&Unreachable) -> &[&'static str]| {
+        let mut c: Vec<(&str, usize)> = Vec::new();
+        for u in list {
+            for j in joints(u) {
+                match c.iter_mut().find(|(n, _)| n == j) {
+                    Some((_, k)) => *k += 1,
+                    None => c.push((j, 1)),
+                }
+            }
+        }
+        c.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
+        if c.is_empty() {
+            "none".to_owned()
+        } else {
+            c.iter()
+                .take(4)
+                .map(|(n, k)| format!("{n} ×{k}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    };
+    let worst = list
+        .iter()
+        .map(|u| u.upper_arm_deg.max(u.forearm_deg))
+        .fold(0.0, f64::max);
+    format!(
+        "{} left / {} right of {frames} frames; at a joint limit: {}; velocity-limited: {}; worst error left {worst:.1}°",
+        count(Side::Left),
+        count(Side::Right),
+        tally(&|u| &u.limited),
+        tally(&|u| &u.rate_limited),
+    )
 }
 
 /// The rotation `R` maximising `tr(Rᵀ B)` for `B = Σ s gᵀ` (so `s ≈ R g`): `U diag(1, 1, d)

@@ -41,7 +41,9 @@ pub mod trajectory;
 pub use cartesian::{CartesianArmIk, CartesianConfig};
 pub use compare::{ElbowComparison, ErrorStats};
 pub use error::RetargetError;
-pub use fidelity::{ArmDirections, G1ArmAxes, SourceComparison, SourceErrors};
+pub use fidelity::{
+    ArmDirections, G1ArmAxes, SourceComparison, SourceErrors, Unreachable, unreachable,
+};
 pub use filter::{JointFilter, JointSet, LimitConfig, Smoothing};
 pub use g1_arm::{ArmGeometry, ArmSegments, ArmSolver, G1ArmIk};
 pub use offline::{MotionRetargeter, OfflineConfig, OfflineFrame};

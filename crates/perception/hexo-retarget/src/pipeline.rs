@@ -318,7 +318,16 @@ impl<S: ArmSolver> Retargeter<S> {
             let hand = self.hands[k].map(&arm.glove);
             q[NUM_BODY_JOINTS + 6 * k..NUM_BODY_JOINTS + 6 * (k + 1)].copy_from_slice(&hand.angles);
         }
+        let requested_elbows = Side::BOTH.map(|side| q[arm_indices(side)[3]]);
         let report = self.filter.apply(&mut q, dt);
+        for (k, side) in Side::BOTH.into_iter().enumerate() {
+            let i = arm_indices(side)[3];
+            let r = requested_elbows[k];
+            if r.is_finite() {
+                diag.elbow_residual[k] =
+                    (r - r.clamp(self.filter.lower(i), self.filter.upper(i))).abs();
+            }
+        }
         diag.at_limit.0 |= report.at_limit.0;
         diag.rate_limited = report.rate_limited;
         let mut targets = RobotTargets {

@@ -63,6 +63,10 @@ pub struct FrameDiagnostics {
     pub shoulder_residual: [f64; 2],
     /// Wrist IK: remaining hand orientation error, rad.
     pub wrist_residual: [f64; 2],
+    /// Elbow: how far the requested angle lies beyond the G1's joint limit, rad (0 when
+    /// reachable).
+    #[serde(default)]
+    pub elbow_residual: [f64; 2],
     /// IK iterations, `[arm][shoulder, wrist]`.
     pub iterations: [[usize; 2]; 2],
     /// Joints whose target hit a limit (in the IK or the filter).

@@ -15,8 +15,12 @@ use hexo_exo::{ExoModel, HandPose, HumanFrame, HumanMotion};
 use nalgebra::{Isometry3, UnitQuaternion};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use hexo_exo::human::synthetic::ArmAngles;
+use hexo_exo::StickFigure;
+use hexo_retarget::fidelity::unreachable_summary;
 use hexo_retarget::{
     G1ArmIk, MotionRetargeter, OfflineConfig, OfflineFrame, SourceComparison, SourceErrors,
+    unreachable,
 };
 use hexo_robot::{RobotDescription, RobotKinematics, Side};
 
@@ -51,10 +55,10 @@ fn retarget(motion: &HumanMotion, k: &G1ArmIk) -> Vec<OfflineFrame> {
 }
 
 fn errors(motion: &HumanMotion, out: &[OfflineFrame], kin: &RobotKinematics) -> SourceErrors {
-    let skeleton = motion.skeleton.as_ref().expect("a mocap skeleton");
+    let skeleton = motion.skeleton_or_stick_figure(&StickFigure::default());
     let mut c = SourceComparison::new(kin.clone()).expect("comparison");
     for (i, (f, o)) in motion.frames.iter().zip(out).enumerate() {
-        c.push_skeleton_frame(skeleton, i, &f.world_from_torso, &o.targets.body)
+        c.push_skeleton_frame(&skeleton, i, &f.world_from_torso, &o.targets.body)
             .expect("fk");
     }
     c.finish()
@@ -78,12 +82,15 @@ fn the_written_g1_arm_follows_the_cmu_mocap() {
             .expect("bvh")
             .to_human(&BvhMapping::default())
             .expect("map");
-        let e = errors(&m, &retarget(&m, &k), &kin);
+        let out = retarget(&m, &k);
+        let e = errors(&m, &out, &kin);
+        let d: Vec<_> = out.iter().map(|o| o.diagnostics).collect();
         eprintln!(
-            "{}: fitted torso rotation {:.2}°; {}",
+            "{}: fitted torso rotation {:.2}°; {}; not followed (> 1°): {}",
             name(&m),
             e.source_from_g1.angle().to_degrees(),
-            e.summary()
+            e.summary(),
+            unreachable_summary(&unreachable(&d, &e, 1.0), out.len())
         );
         for side in Side::BOTH {
             let (u, f) = (e.upper_arm(side), e.forearm(side));
@@ -116,14 +123,85 @@ fn the_written_g1_arm_follows_the_deepmimic_clips() {
             .expect("clip")
             .to_human()
             .expect("map");
-        let e = errors(&m, &retarget(&m, &k), &kin);
+        let out = retarget(&m, &k);
+        let e = errors(&m, &out, &kin);
+        let d: Vec<_> = out.iter().map(|o| o.diagnostics).collect();
+        let list = unreachable(&d, &e, 1.0);
         eprintln!(
-            "{}: fitted torso rotation {:.2}°; {}",
+            "{}: fitted torso rotation {:.2}°; {}; not followed (> 1°): {}",
             name(&m),
             e.source_from_g1.angle().to_degrees(),
-            e.summary()
+            e.summary(),
+            unreachable_summary(&list, out.len())
         );
+        // The frames the G1 cannot follow are few, and they are the ones listed.
+        for side in Side::BOTH {
+            let (u, f) = (e.upper_arm(side), e.forearm(side));
+            assert!(u.quantile(0.9) <= 1.0, "{clip} {side:?}: upper arm {u:?}");
+            assert!(f.quantile(0.5) <= 3.0 && f.quantile(0.9) <= 8.0, "{clip} {side:?}");
+            let k = usize::from(side == Side::Right);
+            for (i, fe) in e.forearm_deg.iter().enumerate() {
+                if fe[k] > 1.0 {
+                    assert!(list.iter().any(|u| u.index == i && u.side == side));
+                }
+            }
+        }
     }
+}
+
+/// A pose beyond the G1's range (the left upper arm pulled far across the chest for a moment:
+/// shoulder roll below its limit) is reported frame by frame, with the limited joint and the
+/// error left; the reachable right arm, moving all along, is not.
+#[test]
+fn poses_the_g1_cannot_reach_are_reported_per_frame() {
+    let Some((k, kin)) = g1() else { return };
+    let bump = |t: f64| {
+        if (1.5..2.5).contains(&t) {
+            0.5 - 0.5 * (std::f64::consts::TAU * (t - 1.5)).cos()
+        } else {
+            0.0
+        }
+    };
+    let m = HumanMotion::from_fn("across the chest", 4.0, 100.0, |t| {
+        let left = ArmAngles {
+            flexion: 0.3 + 0.3 * t.sin(),
+            abduction: 0.3 - 2.2 * bump(t),
+            elbow: 1.0,
+            ..ArmAngles::default()
+        };
+        let right = ArmAngles {
+            flexion: 0.5 + 0.4 * (1.3 * t).sin(),
+            abduction: 0.3 + 0.2 * t.cos(),
+            elbow: 1.2 + 0.3 * (2.0 * t).sin(),
+            ..ArmAngles::default()
+        };
+        HumanFrame {
+            stamp: Time::from_secs_f64(t),
+            world_from_torso: Isometry3::translation(0.0, 0.0, 1.2),
+            pelvis_from_torso: None,
+            left: left.pose(Side::Left, HandPose::default()),
+            right: right.pose(Side::Right, HandPose::default()),
+        }
+    })
+    .expect("motion");
+    let out = retarget(&m, &k);
+    let e = errors(&m, &out, &kin);
+    let d: Vec<_> = out.iter().map(|o| o.diagnostics).collect();
+    let list = unreachable(&d, &e, 1.0);
+    eprintln!("{}", unreachable_summary(&list, out.len()));
+    assert!(list.iter().all(|u| u.side == Side::Left), "{list:?}");
+    assert!(list.len() > 20 && list.iter().all(|u| (1.5..2.8).contains(&u.t)));
+    let peak = list
+        .iter()
+        .find(|u| (u.t - 2.0).abs() < 0.005)
+        .expect("the peak is listed");
+    assert!(peak.limited.contains(&"left_shoulder_roll_joint"), "{peak:?}");
+    assert!(peak.upper_arm_deg > 5.0 && peak.shoulder_residual_deg > 5.0, "{peak:?}");
+    let row = list[0].csv_row();
+    assert_eq!(
+        row.split(',').count(),
+        hexo_retarget::Unreachable::CSV_HEADER.split(',').count()
+    );
 }
 
 
