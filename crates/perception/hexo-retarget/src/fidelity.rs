@@ -466,7 +466,7 @@ pub fn unreachable_summary(list: &[Unreachable], frames: usize) -> String {
 /// The rotation `R` maximising `tr(Rᵀ B)` for `B = Σ s gᵀ` (so `s ≈ R g`): `U diag(1, 1, d)
 /// Vᵀ` from the SVD `B = U Σ Vᵀ`, `d = det(U Vᵀ)`; the identity for a degenerate `B`.
 fn fit_rotation(b: &Matrix3<f64>) -> UnitQuaternion<f64> {
-    if !(b.norm() > 1e-12) {
+    if b.norm().is_nan() || b.norm() <= 1e-12 {
         return UnitQuaternion::identity();
     }
     let svd = b.svd(true, true);

@@ -14,7 +14,9 @@
 //! motion through a virtual exoskeleton ([`offline`], [`MotionRetargeter`]); G1 trajectory files
 //! (CSV, and parquet with the `parquet` feature: [`trajectory`]); the Cartesian end-effector IK
 //! baseline ([`cartesian`], xr_teleoperate's cost) and the elbow-position comparison with it
-//! ([`compare`]).
+//! ([`compare`]); the written G1 arm against the source motion's own joint positions (G1 FK of
+//! the written joints, the forearm along the wrist-roll axis) and the per-frame list of what the
+//! G1 could not follow, with the limited joints and the error left ([`fidelity`]).
 //!
 //! **Does not**: read or write rerun recordings, simulate, or run the robot (the `hexo` app
 //! and `hexo-sim` do); the legs are left to the balance controller (standing pose).
@@ -24,7 +26,7 @@
 //!
 //! Main types: [`Retargeter`], [`RetargetConfig`], [`G1ArmIk`], [`RobotTargets`],
 //! [`FrameDiagnostics`], [`hand::HandMap`], [`filter::JointFilter`], [`MotionRetargeter`],
-//! [`Trajectory`], [`CartesianArmIk`], [`ElbowComparison`].
+//! [`Trajectory`], [`CartesianArmIk`], [`ElbowComparison`], [`SourceComparison`].
 
 pub mod cartesian;
 pub mod compare;

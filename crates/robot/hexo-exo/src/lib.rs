@@ -19,7 +19,10 @@
 //! - [`human`]: human motion from BVH ([`human::bvh`]), DeepMimic ([`human::deepmimic`]) and
 //!   programmatic trajectories ([`human::synthetic`]) in one torso-frame convention, with the
 //!   trunk relative to the pelvis where the source has it and the source's skeleton (joint
-//!   positions) or a stick figure ([`human::skeleton`]).
+//!   positions) or a stick figure ([`human::skeleton`]). Every import derives the arm segments
+//!   from the skeleton's joint positions by one rule ([`human::segments`]: upper-arm twist from
+//!   the arm plane, forearm exactly elbow → wrist), whatever the file's rest pose or bone axes;
+//!   synthetic BVH skeletons in chosen conventions test it ([`human::synthetic::posed_bvh`]).
 //! - [`virtual_exo`]: what the exoskeleton would read on a recorded human (IK, quantisation,
 //!   IMU noise, bias, drift, dropouts; seeded).
 //!

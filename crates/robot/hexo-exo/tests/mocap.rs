@@ -217,7 +217,7 @@ fn the_upper_arm_twist_is_as_continuous_as_the_mocap() {
                 [s.arms[0].shoulder, s.arms[1].shoulder].map(|j| pose[torso].rotation.inverse() * pose[j].rotation),
             );
         }
-        for k in 0..2 {
+        for k in [0, 1] {
             let (mut ours, mut own, mut worst_excess) = (0.0_f64, 0.0_f64, 0.0_f64);
             for i in 1..m.frames.len() {
                 let arm = |i: usize| if k == 0 { &m.frames[i].left } else { &m.frames[i].right };

@@ -68,7 +68,7 @@ pub struct ArmPose {
     /// Glenohumeral centre displacement from its rest position (shoulder girdle motion), torso
     /// frame, m.
     pub gh_offset: Vector3<f64>,
-    /// Elbow flexion, rad (0 = straight).
+    /// Elbow flexion, rad (0 = straight, negative = hyperextended).
     pub elbow_flexion: f64,
     /// Hand relative to the non-pronating forearm (pronation + wrist).
     pub forearm_from_hand: UnitQuaternion<f64>,
