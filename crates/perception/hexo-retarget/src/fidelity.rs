@@ -304,12 +304,15 @@ impl SourceComparison {
             elbow_deg: Vec::with_capacity(self.len()),
         };
         for (s, g) in self.source.iter().zip(&self.g1) {
-            out.upper_arm_deg
-                .push(std::array::from_fn(|k| deg(&s[k].upper_arm, &(r * g[k].upper_arm))));
-            out.forearm_deg
-                .push(std::array::from_fn(|k| deg(&s[k].forearm, &(r * g[k].forearm))));
-            out.elbow_deg
-                .push(std::array::from_fn(|k| (s[k].elbow() - g[k].elbow()).abs().to_degrees()));
+            out.upper_arm_deg.push(std::array::from_fn(|k| {
+                deg(&s[k].upper_arm, &(r * g[k].upper_arm))
+            }));
+            out.forearm_deg.push(std::array::from_fn(|k| {
+                deg(&s[k].forearm, &(r * g[k].forearm))
+            }));
+            out.elbow_deg.push(std::array::from_fn(|k| {
+                (s[k].elbow() - g[k].elbow()).abs().to_degrees()
+            }));
         }
         out
     }
@@ -380,7 +383,11 @@ pub fn unreachable(
     use hexo_robot::joints::arm_indices;
     let names = hexo_robot::joints::active_joint_names();
     let mut out = Vec::new();
-    for (i, d) in diagnostics.iter().enumerate().take(errors.upper_arm_deg.len()) {
+    for (i, d) in diagnostics
+        .iter()
+        .enumerate()
+        .take(errors.upper_arm_deg.len())
+    {
         for (k, side) in Side::BOTH.into_iter().enumerate() {
             let u = Unreachable {
                 index: i,

@@ -7,22 +7,22 @@
 
 use std::path::PathBuf;
 
-use hexo_exo::human::bvh::{Bvh, BvhMapping};
 use hexo_core::Time;
+use hexo_exo::StickFigure;
+use hexo_exo::human::bvh::{Bvh, BvhMapping};
 use hexo_exo::human::deepmimic::DeepMimic;
+use hexo_exo::human::synthetic::ArmAngles;
 use hexo_exo::human::synthetic::{AngleRanges, BvhLayout, posed_bvh, random_angles};
 use hexo_exo::{ExoModel, HandPose, HumanFrame, HumanMotion};
-use nalgebra::{Isometry3, UnitQuaternion};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use hexo_exo::human::synthetic::ArmAngles;
-use hexo_exo::StickFigure;
 use hexo_retarget::fidelity::unreachable_summary;
 use hexo_retarget::{
     G1ArmIk, MotionRetargeter, OfflineConfig, OfflineFrame, SourceComparison, SourceErrors,
     unreachable,
 };
 use hexo_robot::{RobotDescription, RobotKinematics, Side};
+use nalgebra::{Isometry3, UnitQuaternion};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 
 fn g1() -> Option<(G1ArmIk, RobotKinematics)> {
     match RobotDescription::load(&hexo_robot::default_assets_dir()) {
@@ -138,7 +138,10 @@ fn the_written_g1_arm_follows_the_deepmimic_clips() {
         for side in Side::BOTH {
             let (u, f) = (e.upper_arm(side), e.forearm(side));
             assert!(u.quantile(0.9) <= 1.0, "{clip} {side:?}: upper arm {u:?}");
-            assert!(f.quantile(0.5) <= 3.0 && f.quantile(0.9) <= 8.0, "{clip} {side:?}");
+            assert!(
+                f.quantile(0.5) <= 3.0 && f.quantile(0.9) <= 8.0,
+                "{clip} {side:?}"
+            );
             let k = usize::from(side == Side::Right);
             for (i, fe) in e.forearm_deg.iter().enumerate() {
                 if fe[k] > 1.0 {
@@ -195,15 +198,20 @@ fn poses_the_g1_cannot_reach_are_reported_per_frame() {
         .iter()
         .find(|u| (u.t - 2.0).abs() < 0.005)
         .expect("the peak is listed");
-    assert!(peak.limited.contains(&"left_shoulder_roll_joint"), "{peak:?}");
-    assert!(peak.upper_arm_deg > 5.0 && peak.shoulder_residual_deg > 5.0, "{peak:?}");
+    assert!(
+        peak.limited.contains(&"left_shoulder_roll_joint"),
+        "{peak:?}"
+    );
+    assert!(
+        peak.upper_arm_deg > 5.0 && peak.shoulder_residual_deg > 5.0,
+        "{peak:?}"
+    );
     let row = list[0].csv_row();
     assert_eq!(
         row.split(',').count(),
         hexo_retarget::Unreachable::CSV_HEADER.split(',').count()
     );
 }
-
 
 /// Known arm poses (random, within the G1's range, elbow bent 15°–115°) written as BVH through
 /// every example rest pose, bone layout and channel order (`BvhLayout::examples`), each held
@@ -220,7 +228,10 @@ fn synthetic_skeletons_in_any_convention_give_the_g1_forearm_within_half_a_degre
     let (poses, hold) = (40, 50);
     let mut frames = Vec::with_capacity(poses * hold);
     for p in 0..poses {
-        let (l, r) = (random_angles(&mut rng, &ranges), random_angles(&mut rng, &ranges));
+        let (l, r) = (
+            random_angles(&mut rng, &ranges),
+            random_angles(&mut rng, &ranges),
+        );
         for _ in 0..hold {
             #[allow(clippy::cast_possible_wrap)]
             let stamp = Time(10_000_000 * frames.len() as i64);

@@ -193,7 +193,9 @@ fn deepmimic_clips_parse_map_and_drive_the_exo() {
 
 /// The twist part (about the segment's own z) of the relative rotation `r`, rad in [0, π].
 fn twist_about_z(r: &nalgebra::UnitQuaternion<f64>) -> f64 {
-    (2.0 * r.k.atan2(r.w)).abs().min(std::f64::consts::TAU - (2.0 * r.k.atan2(r.w)).abs())
+    (2.0 * r.k.atan2(r.w))
+        .abs()
+        .min(std::f64::consts::TAU - (2.0 * r.k.atan2(r.w)).abs())
 }
 
 /// Continuity on the real clips: the upper arm's twist never jumps from one frame to the next
@@ -214,13 +216,20 @@ fn the_upper_arm_twist_is_as_continuous_as_the_mocap() {
             // common ancestor).
             let torso = bvh.joint_index("Chest2").expect("CMU torso");
             bones.push(
-                [s.arms[0].shoulder, s.arms[1].shoulder].map(|j| pose[torso].rotation.inverse() * pose[j].rotation),
+                [s.arms[0].shoulder, s.arms[1].shoulder]
+                    .map(|j| pose[torso].rotation.inverse() * pose[j].rotation),
             );
         }
         for k in [0, 1] {
             let (mut ours, mut own, mut worst_excess) = (0.0_f64, 0.0_f64, 0.0_f64);
             for i in 1..m.frames.len() {
-                let arm = |i: usize| if k == 0 { &m.frames[i].left } else { &m.frames[i].right };
+                let arm = |i: usize| {
+                    if k == 0 {
+                        &m.frames[i].left
+                    } else {
+                        &m.frames[i].right
+                    }
+                };
                 let step = arm(i - 1).torso_from_upper_arm.inverse() * arm(i).torso_from_upper_arm;
                 let bone = bones[i - 1][k].inverse() * bones[i][k];
                 let fore = (arm(i - 1).torso_from_forearm() * -nalgebra::Vector3::z())

@@ -159,7 +159,10 @@ impl DeepMimic {
             // The segment frames from the joint positions (`segments`), the shoulder's rotation
             // giving the twist where the arm is straight; the hand is rigid with the forearm.
             let torso_from_world = world_from_torso.inverse();
-            for (k, (side, shoulder)) in [(Side::Left, 39), (Side::Right, 25)].into_iter().enumerate() {
+            for (k, (side, shoulder)) in [(Side::Left, 39), (Side::Right, 25)]
+                .into_iter()
+                .enumerate()
+            {
                 let [s, e, w] = skeleton.arm_points(i, side);
                 samples[k].push(ArmSample {
                     shoulder: torso_from_world * s,

@@ -105,7 +105,10 @@ fn geometry(s: &ArmSample) -> Geometry {
     let (phi, weight) = match across.try_normalize(1e-9) {
         Some(x_p) => {
             let (x, z) = (bone * Vector3::x(), bone * Vector3::z());
-            (x.cross(&x_p).dot(&z).atan2(x.dot(&x_p)), plane_weight(theta))
+            (
+                x.cross(&x_p).dot(&z).atan2(x.dot(&x_p)),
+                plane_weight(theta),
+            )
         }
         None => (0.0, 0.0),
     };

@@ -366,8 +366,7 @@ impl BvhLayout {
             (
                 "skewed",
                 Self {
-                    file_from_torso_rest: stand
-                        * UnitQuaternion::from_euler_angles(0.3, -0.5, 2.0),
+                    file_from_torso_rest: stand * UnitQuaternion::from_euler_angles(0.3, -0.5, 2.0),
                     arm_rest: [n(0.5, 0.3, 0.8), n(-0.7, 0.2, 0.1), n(0.1, -0.9, 0.4)],
                     bone_roll: [3.0, -1.7],
                     order: [Y, Z, X],
@@ -423,8 +422,16 @@ pub fn posed_bvh(layout: &BvhLayout, frames: &[HumanFrame], frame_time: f64) -> 
     for side in Side::BOTH {
         let n = if side == Side::Left { "Left" } else { "Right" };
         let b = spec.len();
-        spec.push((format!("{n}Shoulder"), Some(2), mirror(Vector3::new(0.0, 4.0, 12.0), side)));
-        spec.push((format!("{n}Arm"), Some(b), mirror(Vector3::new(0.0, 12.0, 0.0), side)));
+        spec.push((
+            format!("{n}Shoulder"),
+            Some(2),
+            mirror(Vector3::new(0.0, 4.0, 12.0), side),
+        ));
+        spec.push((
+            format!("{n}Arm"),
+            Some(b),
+            mirror(Vector3::new(0.0, 12.0, 0.0), side),
+        ));
         let up = mirror(layout.arm_rest[0].normalize(), side) * lengths[0];
         spec.push((format!("{n}ForeArm"), Some(b + 1), up));
         let fore = mirror(layout.arm_rest[1].normalize(), side) * lengths[1];
@@ -433,9 +440,17 @@ pub fn posed_bvh(layout: &BvhLayout, frames: &[HumanFrame], frame_time: f64) -> 
     for side in Side::BOTH {
         let n = if side == Side::Left { "Left" } else { "Right" };
         let b = spec.len();
-        spec.push((format!("{n}UpLeg"), Some(0), mirror(Vector3::new(0.0, 9.0, -5.0), side)));
+        spec.push((
+            format!("{n}UpLeg"),
+            Some(0),
+            mirror(Vector3::new(0.0, 9.0, -5.0), side),
+        ));
         spec.push((format!("{n}Leg"), Some(b), Vector3::new(0.0, 0.0, -45.0)));
-        spec.push((format!("{n}Foot"), Some(b + 1), Vector3::new(0.0, 0.0, -42.0)));
+        spec.push((
+            format!("{n}Foot"),
+            Some(b + 1),
+            Vector3::new(0.0, 0.0, -42.0),
+        ));
     }
     let mut joints = Vec::with_capacity(spec.len());
     let mut num_channels = 0;
@@ -520,7 +535,14 @@ mod tests {
             Y => Vector3::y_axis(),
             _ => Vector3::z_axis(),
         };
-        for order in [[X, Y, Z], [X, Z, Y], [Y, X, Z], [Y, Z, X], [Z, X, Y], [Z, Y, X]] {
+        for order in [
+            [X, Y, Z],
+            [X, Z, Y],
+            [Y, X, Z],
+            [Y, Z, X],
+            [Z, X, Y],
+            [Z, Y, X],
+        ] {
             for k in 0..50 {
                 let x = f64::from(k);
                 let r = UnitQuaternion::from_euler_angles(x.sin() * 3.0, (0.7 * x).cos(), 0.3 * x);
@@ -562,7 +584,8 @@ mod tests {
                 for side in Side::BOTH {
                     let (want, got) = (f.arm(side), g.arm(side));
                     let e = [
-                        want.torso_from_upper_arm.angle_to(&got.torso_from_upper_arm),
+                        want.torso_from_upper_arm
+                            .angle_to(&got.torso_from_upper_arm),
                         (want.elbow_flexion - got.elbow_flexion).abs(),
                         want.torso_from_hand().angle_to(&got.torso_from_hand()),
                     ];
@@ -571,8 +594,7 @@ mod tests {
                 // The trunk is the given one, up to the file's world convention (a yaw).
                 let tilt = |r: &UnitQuaternion<f64>| (r * Vector3::z()).z;
                 assert!(
-                    (tilt(&f.world_from_torso.rotation) - tilt(&g.world_from_torso.rotation))
-                        .abs()
+                    (tilt(&f.world_from_torso.rotation) - tilt(&g.world_from_torso.rotation)).abs()
                         < 1e-6,
                     "{name}"
                 );
