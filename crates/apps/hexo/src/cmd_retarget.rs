@@ -4,8 +4,14 @@
 //! and the G1 side by side with the tracking errors. `--compare` also runs the Cartesian
 //! end-effector IK baseline and reports where each method puts the G1's elbow.
 //!
-//! Beside OUT go `<stem>.config.toml` (the resolved offline configuration and the source) and
-//! `<stem>.calibration.toml` (the home capture's calibration).
+//! The tracking errors ("vs the source") are measured against the source motion itself: the
+//! segment directions of the file's own joint positions against G1 FK of the written joints
+//! (`hexo_retarget::fidelity`); the frames the G1 could not follow are listed one by one.
+//!
+//! Beside OUT go `<stem>.config.toml` (the resolved offline configuration and the source),
+//! `<stem>.calibration.toml` (the home capture's calibration) and `<stem>.unreachable.csv`
+//! (every arm and frame off the source by more than [`NOT_FOLLOWED_DEG`], with the joints at a
+//! limit or velocity-limited and the error left).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -15,9 +21,10 @@ use hexo_exo::human::bvh::{Bvh, BvhMapping};
 use hexo_exo::human::deepmimic::DeepMimic;
 use hexo_exo::{ExoModel, HumanMotion, Skeleton, StickFigure};
 use hexo_retarget::compare::{FrameElbows, Reference, human_arm_points};
+use hexo_retarget::fidelity::unreachable_summary;
 use hexo_retarget::{
-    CartesianConfig, ElbowComparison, ErrorStats, G1ArmIk, MotionRetargeter, OfflineConfig,
-    RobotTargets, Trajectory,
+    CartesianConfig, ElbowComparison, ErrorStats, FrameDiagnostics, G1ArmIk, MotionRetargeter,
+    OfflineConfig, RobotTargets, SourceComparison, SourceErrors, Trajectory, Unreachable,
 };
 use hexo_robot::joints::{active_joint_names, arm_indices};
 use hexo_robot::{RobotDescription, RobotKinematics, SceneConfig, Side};
@@ -105,10 +112,12 @@ pub struct Report {
     pub duration_s: f64,
     /// Retargeting throughput (virtual exo + decode + retarget), frames per second of wall time.
     pub fps: f64,
-    /// Worst upper-arm, forearm direction and hand orientation error vs the human, degrees.
-    pub worst_deg: [f64; 3],
-    /// Mean of the same, degrees.
-    pub mean_deg: [f64; 3],
+    /// Upper-arm, forearm and elbow-angle errors against the source's own joint positions.
+    pub source: SourceErrors,
+    /// Hand orientation error against the source's hand rotation: worst, mean, degrees.
+    pub hand_deg: [f64; 2],
+    /// Arms and frames the G1 did not follow (off by more than [`NOT_FOLLOWED_DEG`]).
+    pub unreachable: Vec<Unreachable>,
     /// Frames with a joint target at a limit.
     pub frames_at_limit: usize,
     /// Frames slowed by the velocity limit.
@@ -122,6 +131,9 @@ pub struct Report {
     /// Files written.
     pub files: Vec<PathBuf>,
 }
+
+/// An arm and frame off the source by more than this (degrees) is listed as not followed.
+pub const NOT_FOLLOWED_DEG: f64 = 1.0;
 
 pub fn run(args: &RetargetArgs) -> anyhow::Result<()> {
     let source = match (&args.bvh, &args.deepmimic) {
@@ -164,8 +176,33 @@ fn print_report(r: &Report) {
         r.fps
     );
     println!(
-        "  vs the human     upper arm {:.2}° / forearm {:.2}° / hand {:.2}° worst, {:.2}° / {:.2}° / {:.2}° mean",
-        r.worst_deg[0], r.worst_deg[1], r.worst_deg[2], r.mean_deg[0], r.mean_deg[1], r.mean_deg[2]
+        "  vs the source    the file's joint positions vs G1 FK of the written joints (torso frames aligned by a fitted {:.2}° rotation); median / p90 / max:",
+        r.source.source_from_g1.angle().to_degrees()
+    );
+    for side in Side::BOTH {
+        let f = |e: ErrorStats| {
+            format!(
+                "{:.2}° / {:.2}° / {:.2}°",
+                e.quantile(0.5),
+                e.quantile(0.9),
+                e.max()
+            )
+        };
+        println!(
+            "    {:<5}          upper arm {}, forearm {}, elbow angle {}",
+            side.name(),
+            f(r.source.upper_arm(side)),
+            f(r.source.forearm(side)),
+            f(r.source.elbow(side))
+        );
+    }
+    println!(
+        "  hand             {:.2}° worst, {:.2}° mean (vs the source's hand rotation)",
+        r.hand_deg[0], r.hand_deg[1]
+    );
+    println!(
+        "  not followed     {} (> {NOT_FOLLOWED_DEG}°, per frame in <stem>.unreachable.csv)",
+        unreachable_summary(&r.unreachable, r.frames)
     );
     println!(
         "  limits           {} frames with a joint at a limit, {} rate-limited, {} with held input",
@@ -320,7 +357,10 @@ pub fn run_job(job: &Job) -> anyhow::Result<Report> {
 
     let mut targets: Vec<RobotTargets> = Vec::with_capacity(motion.frames.len());
     let mut retarget_time = 0.0;
-    let (mut worst, mut sum) = ([0.0_f64; 3], [0.0_f64; 3]);
+    let mut source = SourceComparison::new(kin.clone())?;
+    let mut diagnostics: Vec<FrameDiagnostics> = Vec::with_capacity(motion.frames.len());
+    let mut hand_errors: Vec<[f64; 2]> = Vec::with_capacity(motion.frames.len());
+    let mut logged: Vec<(usize, f64)> = Vec::new();
     let (mut at_limit, mut rate_limited, mut held, mut waist_max) =
         (0usize, 0usize, 0usize, 0.0_f64);
     let viz_dt = 1.0 / job.viz_hz.max(1e-3);
@@ -337,32 +377,22 @@ pub fn run_job(job: &Job) -> anyhow::Result<Report> {
         retarget_time += tick.elapsed().as_secs_f64();
         let t = out.targets;
         let d = &out.diagnostics;
+        diagnostics.push(*d);
         at_limit += usize::from(!d.at_limit.is_empty());
         rate_limited += usize::from(!d.rate_limited.is_empty());
         held += usize::from(d.held());
         waist_max = t.body[12..15].iter().fold(waist_max, |m, q| m.max(q.abs()));
-        // Tracking errors vs the human (G1 FK in the human frames).
-        let mut errs = [[0.0; 3]; 2];
-        for (k, side) in Side::BOTH.into_iter().enumerate() {
+        // Tracking against the source: its joints' segment directions vs G1 FK of the written
+        // joints (measured once the torso alignment is fitted, after the loop); the hand against
+        // the source's hand rotation as the exoskeleton saw it.
+        source.push_skeleton_frame(&skeleton, i, &frame.world_from_torso, &t.body)?;
+        hand_errors.push(std::array::from_fn(|k| {
+            let side = Side::BOTH[k];
             let seg = g1.segments(side, &arm_indices(side).map(|j| t.body[j]));
-            let h = &out.truth[k];
-            let down = -Vector3::z();
-            errs[k] = [
-                (seg.torso_from_upper_arm * down)
-                    .angle(&(h.torso_from_upper_arm * down))
-                    .to_degrees(),
-                (seg.torso_from_forearm * down)
-                    .angle(&(h.torso_from_forearm() * down))
-                    .to_degrees(),
-                seg.torso_from_hand
-                    .angle_to(&h.torso_from_hand())
-                    .to_degrees(),
-            ];
-            for m in 0..3 {
-                worst[m] = worst[m].max(errs[k][m]);
-                sum[m] += errs[k][m];
-            }
-        }
+            seg.torso_from_hand
+                .angle_to(&out.truth[k].torso_from_hand())
+                .to_degrees()
+        }));
         let points = Side::BOTH.map(|s| human_arm_points(&skeleton, i, &frame.world_from_torso, s));
         let elbows: Option<FrameElbows> = match comparison.as_mut() {
             Some(c) => Some(c.frame(frame, &points, &t)?),
@@ -400,14 +430,10 @@ pub fn run_job(job: &Job) -> anyhow::Result<Report> {
             if let Some(scene) = &v.scene {
                 scene.log_poses(rec, data)?;
             }
-            for (k, side) in Side::BOTH.into_iter().enumerate() {
+            logged.push((i, now));
+            for side in Side::BOTH {
+                let k = usize::from(side == Side::Right);
                 let s = side.name();
-                for (m, what) in ["upper_arm_deg", "forearm_deg", "hand_deg"]
-                    .iter()
-                    .enumerate()
-                {
-                    hexo_viz::log_scalar(rec, &format!("tracking/{s}/{what}"), errs[k][m])?;
-                }
                 hexo_viz::log_scalar(
                     rec,
                     &format!("ik/{s}/shoulder_residual_deg"),
@@ -453,13 +479,33 @@ pub fn run_job(job: &Job) -> anyhow::Result<Report> {
     }
     bar.finish_and_clear();
 
+    // The tracking errors against the source, now that the torso alignment is fitted.
+    let errors = source.finish();
+    if let Some(rec) = &rec {
+        for &(i, now) in &logged {
+            rec.set_duration_secs("motion_time", now);
+            for (k, side) in Side::BOTH.into_iter().enumerate() {
+                let s = side.name();
+                for (what, v) in [
+                    ("upper_arm_deg", errors.upper_arm_deg[i][k]),
+                    ("forearm_deg", errors.forearm_deg[i][k]),
+                    ("elbow_angle_deg", errors.elbow_deg[i][k]),
+                    ("hand_deg", hand_errors[i][k]),
+                ] {
+                    hexo_viz::log_scalar(rec, &format!("tracking/{s}/{what}"), v)?;
+                }
+            }
+        }
+    }
+    let not_followed = hexo_retarget::unreachable(&diagnostics, &errors, NOT_FOLLOWED_DEG);
+
     // Outputs.
     let mut files = Vec::new();
     Trajectory::from_targets(&targets).write(&job.out)?;
     files.push(job.out.clone());
     let stem = job.out.with_extension("");
     let cfg_path = PathBuf::from(format!("{}.config.toml", stem.display()));
-    let source = match &job.source {
+    let source_name = match &job.source {
         Source::Bvh(p, _) | Source::DeepMimic(p) => p.display().to_string(),
         Source::Motion(m) => m.origin.clone(),
     };
@@ -468,29 +514,43 @@ pub fn run_job(job: &Job) -> anyhow::Result<Report> {
         |p| p.display().to_string(),
     );
     let header = format!(
-        "# hexo retarget: resolved configuration\n# source = {source:?}\n# exo = {exo_name:?}\n\n"
+        "# hexo retarget: resolved configuration\n# source = {source_name:?}\n# exo = {exo_name:?}\n\n"
     );
     write_file(&cfg_path, &(header + &config.to_toml()?))?;
     files.push(cfg_path);
     let cal_path = PathBuf::from(format!("{}.calibration.toml", stem.display()));
     stage.calibration().save(&cal_path)?;
     files.push(cal_path);
+    let nf_path = PathBuf::from(format!("{}.unreachable.csv", stem.display()));
+    let mut csv = String::from(Unreachable::CSV_HEADER);
+    csv.push('\n');
+    for u in &not_followed {
+        csv.push_str(&u.csv_row());
+        csv.push('\n');
+    }
+    write_file(&nf_path, &csv)?;
+    files.push(nf_path);
     if let (Some(rec), Some(path)) = (&rec, &job.rrd) {
         rec.flush_blocking().context("writing the recording")?;
         files.push(path.clone());
     }
 
     let n = motion.frames.len();
+    let hand_all = hand_errors.iter().flatten().copied();
     #[allow(clippy::cast_precision_loss)]
-    let per = (2 * n).max(1) as f64;
+    let hand_deg = [
+        hand_all.clone().fold(0.0, f64::max),
+        hand_all.sum::<f64>() / (2 * n).max(1) as f64,
+    ];
     #[allow(clippy::cast_precision_loss)]
     Ok(Report {
         origin: motion.origin.clone(),
         frames: n,
         duration_s: (motion.end() - motion.start()).as_secs_f64(),
         fps: n as f64 / retarget_time.max(1e-12),
-        worst_deg: worst,
-        mean_deg: sum.map(|s| s / per),
+        source: errors,
+        hand_deg,
+        unreachable: not_followed,
         frames_at_limit: at_limit,
         frames_rate_limited: rate_limited,
         frames_held: held,
@@ -550,14 +610,32 @@ pub fn demo_segment(out_dir: &Path) -> anyhow::Result<String> {
         };
         let r = run_job(&job)?;
         let (js, c) = r.elbows.unwrap_or_default();
+        let fore = r
+            .source
+            .forearm_deg
+            .iter()
+            .flatten()
+            .copied()
+            .collect::<Vec<_>>();
+        let upper = r
+            .source
+            .upper_arm_deg
+            .iter()
+            .flatten()
+            .copied()
+            .collect::<Vec<_>>();
+        let (fore, upper) = (ErrorStats { samples: fore }, ErrorStats { samples: upper });
         summary.push_str(&format!(
-            "  retarget {name:<16} {} frames at {:.0} frames/s; worst vs human: upper arm {:.2}°, forearm {:.2}°, hand {:.2}°; \
-             elbow error joint space {js} vs Cartesian IK {c}; waist max {:.1}°\n",
+            "  retarget {name:<16} {} frames at {:.0} frames/s; vs the source (both arms, median/p90): upper arm {:.2}°/{:.2}°, forearm {:.2}°/{:.2}°, hand {:.2}° mean; \
+             not followed: {}; elbow error joint space {js} vs Cartesian IK {c}; waist max {:.1}°\n",
             r.frames,
             r.fps,
-            r.worst_deg[0],
-            r.worst_deg[1],
-            r.worst_deg[2],
+            upper.quantile(0.5),
+            upper.quantile(0.9),
+            fore.quantile(0.5),
+            fore.quantile(0.9),
+            r.hand_deg[1],
+            unreachable_summary(&r.unreachable, r.frames),
             r.waist_max.to_degrees()
         ));
         summary.push_str(&format!(
