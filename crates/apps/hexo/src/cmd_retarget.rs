@@ -10,8 +10,8 @@
 //!
 //! Beside OUT go `<stem>.config.toml` (the resolved offline configuration and the source),
 //! `<stem>.calibration.toml` (the home capture's calibration) and `<stem>.unreachable.csv`
-//! (every arm and frame off the source by more than [`NOT_FOLLOWED_DEG`], with the joints at a
-//! limit or velocity-limited and the error left).
+//! (every arm and frame off the source by more than [`NOT_FOLLOWED_DEG`] in upper arm, forearm,
+//! elbow angle or hand, with the joints at a limit or velocity-limited and the error left).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -497,7 +497,8 @@ pub fn run_job(job: &Job) -> anyhow::Result<Report> {
             }
         }
     }
-    let not_followed = hexo_retarget::unreachable(&diagnostics, &errors, NOT_FOLLOWED_DEG);
+    let not_followed =
+        hexo_retarget::unreachable(&diagnostics, &errors, &hand_errors, NOT_FOLLOWED_DEG);
 
     // Outputs.
     let mut files = Vec::new();

@@ -337,6 +337,8 @@ pub struct Unreachable {
     pub forearm_deg: f64,
     /// Error left: elbow angle, degrees.
     pub elbow_deg: f64,
+    /// Error left: hand orientation, degrees, where the caller measured it (else 0).
+    pub hand_deg: f64,
     /// Shoulder IK residual, degrees.
     pub shoulder_residual_deg: f64,
     /// Wrist IK residual (hand orientation), degrees.
@@ -347,19 +349,20 @@ pub struct Unreachable {
 
 impl Unreachable {
     /// Column names of [`Unreachable::csv_row`].
-    pub const CSV_HEADER: &'static str = "frame,t,side,upper_arm_deg,forearm_deg,elbow_angle_deg,shoulder_residual_deg,wrist_residual_deg,elbow_residual_deg,limited,rate_limited";
+    pub const CSV_HEADER: &'static str = "frame,t,side,upper_arm_deg,forearm_deg,elbow_angle_deg,hand_deg,shoulder_residual_deg,wrist_residual_deg,elbow_residual_deg,limited,rate_limited";
 
     /// One CSV row (joint lists separated by `|`).
     #[must_use]
     pub fn csv_row(&self) -> String {
         format!(
-            "{},{:.4},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{}",
+            "{},{:.4},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{}",
             self.index,
             self.t,
             self.side.name(),
             self.upper_arm_deg,
             self.forearm_deg,
             self.elbow_deg,
+            self.hand_deg,
             self.shoulder_residual_deg,
             self.wrist_residual_deg,
             self.elbow_residual_deg,
@@ -373,11 +376,13 @@ impl Unreachable {
 /// (upper arm, forearm or elbow angle against the source's joints; or a shoulder, wrist or elbow
 /// residual against the retargeter's own targets), with the arm's joints at a position limit or
 /// slowed by the velocity limit: what the G1 could not reach, frame by frame. `diagnostics`
-/// are the retargeter's, one per frame of `errors`.
+/// are the retargeter's, one per frame of `errors`; `hand_deg` the hand orientation errors per
+/// frame `[left, right]`, degrees, where the caller measures them (may be empty).
 #[must_use]
 pub fn unreachable(
     diagnostics: &[FrameDiagnostics],
     errors: &SourceErrors,
+    hand_deg: &[[f64; 2]],
     tolerance_deg: f64,
 ) -> Vec<Unreachable> {
     use hexo_robot::joints::arm_indices;
@@ -406,6 +411,7 @@ pub fn unreachable(
                 upper_arm_deg: errors.upper_arm_deg[i][k],
                 forearm_deg: errors.forearm_deg[i][k],
                 elbow_deg: errors.elbow_deg[i][k],
+                hand_deg: hand_deg.get(i).map_or(0.0, |h| h[k]),
                 shoulder_residual_deg: d.shoulder_residual[k].to_degrees(),
                 wrist_residual_deg: d.wrist_residual[k].to_degrees(),
                 elbow_residual_deg: d.elbow_residual[k].to_degrees(),
@@ -414,6 +420,7 @@ pub fn unreachable(
                 u.upper_arm_deg,
                 u.forearm_deg,
                 u.elbow_deg,
+                u.hand_deg,
                 u.shoulder_residual_deg,
                 u.wrist_residual_deg,
                 u.elbow_residual_deg,
@@ -461,8 +468,9 @@ pub fn unreachable_summary(list: &[Unreachable], frames: usize) -> String {
         .iter()
         .map(|u| u.upper_arm_deg.max(u.forearm_deg))
         .fold(0.0, f64::max);
+    let worst_hand = list.iter().map(|u| u.hand_deg).fold(0.0, f64::max);
     format!(
-        "{} left / {} right of {frames} frames; at a joint limit: {}; velocity-limited: {}; worst error left {worst:.1}°",
+        "{} left / {} right of {frames} frames; at a joint limit: {}; velocity-limited: {}; worst error left {worst:.1}° (arm), {worst_hand:.1}° (hand)",
         count(Side::Left),
         count(Side::Right),
         tally(&|u| &u.limited),

@@ -90,7 +90,7 @@ fn the_written_g1_arm_follows_the_cmu_mocap() {
             name(&m),
             e.source_from_g1.angle().to_degrees(),
             e.summary(),
-            unreachable_summary(&unreachable(&d, &e, 1.0), out.len())
+            unreachable_summary(&unreachable(&d, &e, &[], 1.0), out.len())
         );
         for side in Side::BOTH {
             let (u, f) = (e.upper_arm(side), e.forearm(side));
@@ -126,7 +126,7 @@ fn the_written_g1_arm_follows_the_deepmimic_clips() {
         let out = retarget(&m, &k);
         let e = errors(&m, &out, &kin);
         let d: Vec<_> = out.iter().map(|o| o.diagnostics).collect();
-        let list = unreachable(&d, &e, 1.0);
+        let list = unreachable(&d, &e, &[], 1.0);
         eprintln!(
             "{}: fitted torso rotation {:.2}°; {}; not followed (> 1°): {}",
             name(&m),
@@ -190,7 +190,7 @@ fn poses_the_g1_cannot_reach_are_reported_per_frame() {
     let out = retarget(&m, &k);
     let e = errors(&m, &out, &kin);
     let d: Vec<_> = out.iter().map(|o| o.diagnostics).collect();
-    let list = unreachable(&d, &e, 1.0);
+    let list = unreachable(&d, &e, &[], 1.0);
     eprintln!("{}", unreachable_summary(&list, out.len()));
     assert!(list.iter().all(|u| u.side == Side::Left), "{list:?}");
     assert!(list.len() > 20 && list.iter().all(|u| (1.5..2.8).contains(&u.t)));

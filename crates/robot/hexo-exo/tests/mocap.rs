@@ -249,3 +249,4 @@ fn the_upper_arm_twist_is_as_continuous_as_the_mocap() {
         }
     }
 }
+
