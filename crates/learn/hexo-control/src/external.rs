@@ -46,7 +46,7 @@ pub enum ExternalLayout {
 
 /// An ONNX actor: observation `[1, obs_dim]` in, action `[1, action_dim]` out.
 pub struct OnnxPolicy {
-    plan: TypedRunnableModel,
+    plan: std::sync::Arc<TypedRunnableModel>,
     /// Input width.
     pub obs_dim: usize,
     /// Output width.
@@ -123,7 +123,7 @@ impl OnnxPolicy {
             .model_for_read(&mut bytes.as_slice())
             .and_then(|m| m.with_input_fact(0, f32::fact([1, obs_dim]).into()))
             .and_then(tract_onnx::prelude::InferenceModelExt::into_optimized)
-            .and_then(tract_onnx::prelude::TypedModel::into_runnable)
+            .and_then(|m| m.into_runnable())
             .map_err(|e| bad(path, format!("tract cannot run it: {e:#}")))?;
         let mut p = Self {
             plan,
@@ -158,7 +158,7 @@ impl OnnxPolicy {
         let view = out
             .first()
             .ok_or_else(|| bad(&self.path, "no output"))?
-            .to_array_view::<f32>()
+            .to_plain_array_view::<f32>()
             .map_err(|e| bad(&self.path, format!("{e:#}")))?;
         Ok(view.iter().copied().collect())
     }

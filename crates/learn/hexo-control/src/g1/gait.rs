@@ -71,11 +71,18 @@ mod tests {
             c.advance(&cfg, &walk, 0.02);
         }
         assert!((c.phase - 0.5).abs() < 1e-9);
-        assert_eq!(c.stance(&cfg, &walk), [true, false]);
+        // Both feet in stance (double support: the stance is 55 % of the period).
+        assert_eq!(c.stance(&cfg, &walk), [true, true]);
         let o = c.observation(&cfg, &walk);
         assert!((o[0] - 0.0).abs() < 1e-9 && (o[1] + 1.0).abs() < 1e-9, "{o:?}");
         // The right foot is half a period behind: its clock reads the left's a half period ago.
         assert!((o[2] - 0.0).abs() < 1e-9 && (o[3] - 1.0).abs() < 1e-9, "{o:?}");
+        // A quarter period later the left foot swings while the right stands.
+        let mut q = c;
+        for _ in 0..10 {
+            q.advance(&cfg, &walk, 0.02);
+        }
+        assert_eq!(q.stance(&cfg, &walk), [false, true]);
         c.advance(&cfg, &stand, 0.02);
         assert_eq!(c.phase, 0.0);
         assert_eq!(c.stance(&cfg, &stand), [true, true]);
