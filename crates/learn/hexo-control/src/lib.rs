@@ -13,11 +13,17 @@
 //! - the MuJoCo backend (`g1::mujoco`, feature `mujoco`, on `hexo-sim`): torque motors driven by
 //!   the Rust PD law at the physics rate, physical randomisation as a pool of shared model
 //!   variants, FK-computed start height, floor contact forces per foot;
+//! - training on `hexo-robot`'s training model (hands welded, feet-only collisions) with the
+//!   sim-to-sim check on the full model (`learn::sim2sim`), a per-foot gait clock
+//!   ([`g1::gait`]), running observation normalisation ([`norm`], folded into the first layer
+//!   for deployment), a penalty curriculum and a survival-driven upper-body curriculum;
+//! - external ONNX locomotion policies (holosoma's G1 policies, through `tract-onnx`, feature
+//!   `onnx-policy`) in the same evaluation (`external`);
 //! - mirror symmetry maps built from `hexo-robot`'s joint table ([`mirror`]);
 //! - PPO with GAE, clipped surrogate and value losses, KL-adaptive learning rate, global gradient
 //!   clipping, entropy bonus, mirror augmentation and symmetry losses, NaN-safe updates,
-//!   checkpoints (safetensors + config TOML) and resume (`learn`, feature `train`, libtorch via
-//!   `tch`);
+//!   checkpoints (safetensors + config TOML) and bit-for-bit resume (`learn`, feature `train`,
+//!   libtorch via `tch`);
 //! - deployment without libtorch: [`runtime::ActorRuntime`] (plain-Rust MLP from the
 //!   safetensors weights) and [`onnx`] export;
 //! - evaluation metrics ([`eval`]) and a pure-Rust check environment ([`envs::PointMassEnv`]).
