@@ -358,7 +358,10 @@ impl PolicyChoice {
             Self::Checkpoint(p) => format!("hexo {}", p.display()),
             Self::Onnx(p) => format!(
                 "onnx {}",
-                p.file_name().map_or_else(|| p.display().to_string(), |f| f.to_string_lossy().into_owned())
+                p.file_name().map_or_else(
+                    || p.display().to_string(),
+                    |f| f.to_string_lossy().into_owned()
+                )
             ),
         }
     }

@@ -13,7 +13,10 @@ use hexo_control::runtime::ActorRuntime;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    assert!(args.len() >= 2, "usage: eval_g1 CHECKPOINT [EPISODES] [SEED]");
+    assert!(
+        args.len() >= 2,
+        "usage: eval_g1 CHECKPOINT [EPISODES] [SEED]"
+    );
     let episodes: usize = args.get(2).map_or(200, |s| s.parse().unwrap());
     let seed: u64 = args.get(3).map_or(0, |s| s.parse().unwrap());
     let (mut actor, cfg) = ActorRuntime::load(Path::new(&args[1])).unwrap();
@@ -31,9 +34,6 @@ fn main() {
         let phys = G1Physics::load_default(&task, cfg.seed).unwrap();
         let mut env = phys.vec_env(&task, episodes.min(50), 0).unwrap();
         let r = evaluate(&mut env, &mut actor, &e, seed).unwrap();
-        println!(
-            "{}",
-            serde_json::json!({"setting": name, "report": r})
-        );
+        println!("{}", serde_json::json!({"setting": name, "report": r}));
     }
 }

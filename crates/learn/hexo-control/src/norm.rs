@@ -151,7 +151,10 @@ mod tests {
         for j in 0..2 {
             let m = col(j).sum::<f64>() / 200.0;
             let v = col(j).map(|x| (x - m).powi(2)).sum::<f64>() / 200.0;
-            assert!((n.mean[j] - m).abs() < 1e-6 && (n.var[j] - v).abs() < 1e-4, "{j}");
+            assert!(
+                (n.mean[j] - m).abs() < 1e-6 && (n.var[j] - v).abs() < 1e-4,
+                "{j}"
+            );
         }
         let mut x = data[..2].to_vec();
         n.normalise(&mut x);

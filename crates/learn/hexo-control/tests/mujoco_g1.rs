@@ -404,7 +404,10 @@ fn the_training_model_stands_like_the_full_one_with_fewer_dofs_and_contacts() {
     let s = stand(&mut sim, 1.5, &q0);
     let fz: f64 = s.feet.iter().map(|f| f.contact_force_world.z).sum();
     let mg = phys.robot_mass() * G;
-    assert!((fz - mg).abs() < 0.03 * mg, "Σ F_z {fz:.1} N vs m g {mg:.1} N");
+    assert!(
+        (fz - mg).abs() < 0.03 * mg,
+        "Σ F_z {fz:.1} N vs m g {mg:.1} N"
+    );
     assert_eq!(s.body_contact_force, 0.0);
     // Box–plane contacts only: at most 4 corners per foot (the full model: 7 capsules a foot).
     let ncon = sim.data.mj.contact().len();
@@ -465,7 +468,9 @@ fn the_cpu_recipe_runs_its_first_iterations_and_its_checkpoint_deploys() {
     assert!(loaded.task.obs.normalize && loaded.task.obs.gait_clock);
     let mine = tr.actor_runtime().unwrap();
     let layout = hexo_control::g1::ObsLayout::new(&cfg.task);
-    let obs: Vec<f32> = (0..layout.obs_dim).map(|i| ((i * 7) % 11) as f32 * 0.1 - 0.5).collect();
+    let obs: Vec<f32> = (0..layout.obs_dim)
+        .map(|i| ((i * 7) % 11) as f32 * 0.1 - 0.5)
+        .collect();
     let (mut a, mut b) = (vec![0.0; 12], vec![0.0; 12]);
     rt.act(&obs, &mut a);
     mine.act_batch(&obs, &mut b);

@@ -20,10 +20,17 @@ fn policy_file() -> Option<PathBuf> {
         PathBuf::from,
     );
     let p = deps.join("holosoma/ppo_g1_29dof.onnx");
-    if p.exists() && hexo_robot::default_assets_dir().join("unitree_g1/g1.xml").exists() {
+    if p.exists()
+        && hexo_robot::default_assets_dir()
+            .join("unitree_g1/g1.xml")
+            .exists()
+    {
         Some(p)
     } else if std::env::var_os("HEXO_REQUIRE_ASSETS").is_some() {
-        panic!("{} (or the G1 model) is missing: run scripts/setup.sh", p.display());
+        panic!(
+            "{} (or the G1 model) is missing: run scripts/setup.sh",
+            p.display()
+        );
     } else {
         eprintln!("SKIP: {} missing", p.display());
         None
@@ -49,7 +56,9 @@ fn holosomas_ppo_policy_walks_in_hexos_scene() {
     base.episode_s = 8.0;
     base.commands.stand_fraction = 0.0;
     let task = eval_task_config(&base, &ecfg, false);
-    let task = policy.task_config(ExternalLayout::HolosomaLoco, &task).unwrap();
+    let task = policy
+        .task_config(ExternalLayout::HolosomaLoco, &task)
+        .unwrap();
     let phys = G1Physics::load_default(&task, 0).unwrap();
     let mut env = phys.vec_env(&task, 2, 1).unwrap();
     let r = evaluate(&mut env, &mut policy, &ecfg, 0).unwrap();
@@ -71,9 +80,14 @@ fn hexos_own_exported_actor_runs_in_tract_and_is_refused_as_a_holosoma_policy() 
     let file = dir.path().join("deploy.onnx");
     hexo_control::onnx::export_actor(&rt.mlp, Some(&cfg), &file).unwrap();
     let p = OnnxPolicy::load(&file).unwrap();
-    assert_eq!((p.obs_dim, p.action_dim), (rt.mlp.in_dim(), rt.mlp.out_dim()));
+    assert_eq!(
+        (p.obs_dim, p.action_dim),
+        (rt.mlp.in_dim(), rt.mlp.out_dim())
+    );
     // tract's forward pass equals the plain-Rust runtime's.
-    let obs: Vec<f32> = (0..p.obs_dim).map(|i| (i % 13) as f32 * 0.05 - 0.3).collect();
+    let obs: Vec<f32> = (0..p.obs_dim)
+        .map(|i| (i % 13) as f32 * 0.05 - 0.3)
+        .collect();
     let mut want = vec![0.0; p.action_dim];
     rt.act_batch(&obs, &mut want);
     let got = p.run(&obs).unwrap();
@@ -84,5 +98,8 @@ fn hexos_own_exported_actor_runs_in_tract_and_is_refused_as_a_holosoma_policy() 
         .task_config(ExternalLayout::HolosomaLoco, &cfg.task)
         .unwrap_err()
         .to_string();
-    assert!(err.contains("100") && err.contains(&p.obs_dim.to_string()), "{err}");
+    assert!(
+        err.contains("100") && err.contains(&p.obs_dim.to_string()),
+        "{err}"
+    );
 }

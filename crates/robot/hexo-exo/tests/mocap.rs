@@ -249,4 +249,3 @@ fn the_upper_arm_twist_is_as_continuous_as_the_mocap() {
         }
     }
 }
-

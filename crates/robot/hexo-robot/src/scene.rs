@@ -360,7 +360,9 @@ pub fn generate(desc: &RobotDescription, cfg: &SceneConfig) -> Result<Scene, Rob
     let mut contact = Element::new("contact");
     contact.children.extend(desc.contact.iter().cloned());
     if training && cfg.floor {
-        contact.children.extend(crate::training::contact_pairs("floor"));
+        contact
+            .children
+            .extend(crate::training::contact_pairs("floor"));
     }
     let mut option = Element::new("option")
         .attr("timestep", format!("{}", cfg.timestep))

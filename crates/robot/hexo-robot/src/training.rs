@@ -141,14 +141,12 @@ mod tests {
                 )
                 .child(Element::new("geom").attr("name", "left_foot7_collision"))
                 .child(
-                    Element::new("body")
-                        .attr("name", "L_hand_base_link")
-                        .child(
-                            Element::new("body")
-                                .attr("name", "L_thumb")
-                                .child(Element::new("joint").attr("name", "L_thumb_joint"))
-                                .child(Element::new("geom").attr("name", "L_thumb_collision")),
-                        ),
+                    Element::new("body").attr("name", "L_hand_base_link").child(
+                        Element::new("body")
+                            .attr("name", "L_thumb")
+                            .child(Element::new("joint").attr("name", "L_thumb_joint"))
+                            .child(Element::new("geom").attr("name", "L_thumb_collision")),
+                    ),
                 ),
         );
         simplify_body_tree(&mut root);
@@ -166,9 +164,18 @@ mod tests {
             }
         });
         assert_eq!(joints, 0);
-        assert!(geoms.contains(&("left_foot_box".into(), "1".into())), "{geoms:?}");
-        assert!(geoms.contains(&("L_thumb_collision".into(), "0".into())), "{geoms:?}");
+        assert!(
+            geoms.contains(&("left_foot_box".into(), "1".into())),
+            "{geoms:?}"
+        );
+        assert!(
+            geoms.contains(&("L_thumb_collision".into(), "0".into())),
+            "{geoms:?}"
+        );
         assert!(!geoms.iter().any(|(n, _)| n.starts_with("left_foot1")));
-        assert_eq!(contact_pairs("floor").len(), FALL_GEOMS.len() + SELF_PAIRS.len());
+        assert_eq!(
+            contact_pairs("floor").len(),
+            FALL_GEOMS.len() + SELF_PAIRS.len()
+        );
     }
 }

@@ -204,7 +204,10 @@ fn robot_indices(m: &MjModel) -> Result<RobotIndices, SimError> {
         body_ctrl[i] = id(MjtObjBase::mjOBJ_ACTUATOR, j.name)?;
     }
     // A model without the first hand joint has welded hands; one with it must have them all.
-    let hands = if m.name_to_id(MjtObjBase::mjOBJ_JOINT, HAND_JOINTS[0].name).is_some() {
+    let hands = if m
+        .name_to_id(MjtObjBase::mjOBJ_JOINT, HAND_JOINTS[0].name)
+        .is_some()
+    {
         let mut qpos = [0; NUM_HAND_JOINTS];
         let mut ctrl = [0; NUM_HAND_JOINTS];
         for (i, h) in HAND_JOINTS.iter().enumerate() {

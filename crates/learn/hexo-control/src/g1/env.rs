@@ -691,7 +691,9 @@ impl<S: G1Sim> VecEnv for G1VecEnv<S> {
         self.common_step += 1;
         let pc = &self.cfg.penalty_curriculum;
         if pc.enabled
-            && self.common_step.is_multiple_of(pc.check_steps.max(1) as u64)
+            && self
+                .common_step
+                .is_multiple_of(pc.check_steps.max(1) as u64)
             && !self.penalty_lengths.is_empty()
         {
             let mean = self.penalty_lengths.iter().sum::<f64>() / self.penalty_lengths.len() as f64;
@@ -736,10 +738,11 @@ impl<S: G1Sim> VecEnv for G1VecEnv<S> {
         self.curriculum.ratio = state.curriculum_ratio.clamp(0.0, 1.0);
         self.common_step = state.common_step;
         self.penalty_scale = if self.cfg.penalty_curriculum.enabled {
-            state.penalty_scale.clamp(self.cfg.penalty_curriculum.min_scale, 1.0)
+            state
+                .penalty_scale
+                .clamp(self.cfg.penalty_curriculum.min_scale, 1.0)
         } else {
             1.0
         };
     }
 }
-

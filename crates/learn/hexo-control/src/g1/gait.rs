@@ -37,10 +37,13 @@ impl GaitClock {
     /// `[sin 2πφ_l, cos 2πφ_l, sin 2πφ_r, cos 2πφ_r]`; mid-stance for both feet while held.
     #[must_use]
     pub fn observation(&self, cfg: &GaitConfig, cmd: &Command) -> [f64; 4] {
-        let [l, r] = self
-            .phases(cfg, cmd)
-            .unwrap_or([0.5 * cfg.stance_ratio; 2]);
-        [(TAU * l).sin(), (TAU * l).cos(), (TAU * r).sin(), (TAU * r).cos()]
+        let [l, r] = self.phases(cfg, cmd).unwrap_or([0.5 * cfg.stance_ratio; 2]);
+        [
+            (TAU * l).sin(),
+            (TAU * l).cos(),
+            (TAU * r).sin(),
+            (TAU * r).cos(),
+        ]
     }
 
     /// Feet scheduled for stance (both while held).
@@ -74,9 +77,15 @@ mod tests {
         // Both feet in stance (double support: the stance is 55 % of the period).
         assert_eq!(c.stance(&cfg, &walk), [true, true]);
         let o = c.observation(&cfg, &walk);
-        assert!((o[0] - 0.0).abs() < 1e-9 && (o[1] + 1.0).abs() < 1e-9, "{o:?}");
+        assert!(
+            (o[0] - 0.0).abs() < 1e-9 && (o[1] + 1.0).abs() < 1e-9,
+            "{o:?}"
+        );
         // The right foot is half a period behind: its clock reads the left's a half period ago.
-        assert!((o[2] - 0.0).abs() < 1e-9 && (o[3] - 1.0).abs() < 1e-9, "{o:?}");
+        assert!(
+            (o[2] - 0.0).abs() < 1e-9 && (o[3] - 1.0).abs() < 1e-9,
+            "{o:?}"
+        );
         // A quarter period later the left foot swings while the right stands.
         let mut q = c;
         for _ in 0..10 {

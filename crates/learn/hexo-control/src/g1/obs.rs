@@ -131,14 +131,7 @@ impl ObsLayout {
         };
         let ang = MirrorMap::angular_velocity();
         let grav = MirrorMap::velocity(); // gravity: (x, −y, z)
-        let mut blocks = vec![
-            &cmd,
-            &ang,
-            &grav,
-            &joints,
-            &joints,
-            &action,
-        ];
+        let mut blocks = vec![&cmd, &ang, &grav, &joints, &joints, &action];
         if self.gait_clock {
             blocks.push(&clock);
         }
