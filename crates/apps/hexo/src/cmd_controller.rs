@@ -379,10 +379,12 @@ fn holosoma_policies() -> Vec<PathBuf> {
         .collect()
 }
 
-/// Evaluates one policy. The task config is the committed controller's (for external
-/// policies) or the checkpoint's, turned into the evaluation config.
+/// Evaluates one policy. The task config (randomisation, noise) is the checkpoint's, and for an
+/// external policy that of `base` (the checkpoint it is compared with; the committed
+/// controller when alone), turned into the evaluation config.
 fn eval_one(
     choice: &PolicyChoice,
+    base: &Path,
     ecfg: &EvalConfig,
     seed: u64,
     n: usize,
@@ -402,7 +404,8 @@ fn eval_one(
             let mut policy = OnnxPolicy::load(path).with_context(|| {
                 format!("loading {} (holosoma's policies: scripts/setup.sh installs them under .deps/holosoma)", path.display())
             })?;
-            let (_, mut cfg) = ActorRuntime::load(Path::new(DEFAULT_CHECKPOINT))?;
+            let (_, mut cfg) =
+                ActorRuntime::load(base).with_context(|| format!("loading {}", base.display()))?;
             let task = hexo_control::eval::eval_task_config(&cfg.task, ecfg, real_robot_setup);
             cfg.task = policy.task_config(ExternalLayout::HolosomaLoco, &task)?;
             let physics = physics_for(&cfg)?;
@@ -444,8 +447,12 @@ fn eval(
         ..EvalConfig::default()
     };
     let n = num_envs.unwrap_or(episodes.min(50)).max(1);
+    let base = match choice {
+        PolicyChoice::Checkpoint(p) => p.clone(),
+        PolicyChoice::Onnx(_) => PathBuf::from(DEFAULT_CHECKPOINT),
+    };
     if !suite {
-        let report = eval_one(choice, &ecfg, seed, n, real_robot_setup)?;
+        let report = eval_one(choice, &base, &ecfg, seed, n, real_robot_setup)?;
         if json {
             println!("{}", serde_json::to_string(&report)?);
         } else {
@@ -474,7 +481,7 @@ fn eval(
     let mut rows = Vec::new();
     for p in &policies {
         for (setting, e) in [("goal setting", &ecfg), ("walking alone", &walking)] {
-            let r = eval_one(p, e, seed, n, real_robot_setup)?;
+            let r = eval_one(p, &base, e, seed, n, real_robot_setup)?;
             if !json {
                 println!("{:<45} {:<14} {}", p.label(), setting, report_line(&r));
             }
